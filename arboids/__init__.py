@@ -1,0 +1,1 @@
+"""arboids-league: ARBoids defenders trained in an adversarial RLlib league."""

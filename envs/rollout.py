@@ -1,0 +1,119 @@
+"""Batched evaluation: play many episodes at once on the array core and count outcomes.
+
+A controller is any callable from a batch of observations to actions in [-1, 1]:
+    defender(obs (B, n, D)) -> (B, n, 2)      attacker(obs (B, 10)) -> (B, 2)
+Scripted ones read the action their observation carries; learned ones wrap a network.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import core
+from .config import EnvConfig
+from .observations import A_APF, A_BOIDS
+from .outcomes import OUTCOME_NAMES, Outcome
+
+Controller = Callable[[np.ndarray], np.ndarray]
+
+
+def boids_defender(obs: np.ndarray) -> np.ndarray:
+    return obs[..., A_BOIDS]
+
+
+def apf_attacker(obs: np.ndarray) -> np.ndarray:
+    return obs[..., A_APF]
+
+
+SCRIPTED_DEFENDERS: dict[str, Controller] = {"boids": boids_defender}
+SCRIPTED_ATTACKERS: dict[str, Controller] = {"apf": apf_attacker}
+
+
+@dataclass(frozen=True)
+class OutcomeCounts:
+    """Outcomes of a set of evaluation episodes."""
+
+    episodes: int
+    breach: int
+    collision: int
+    capture: int
+    passed: int
+    timeout: int
+
+    @property
+    def successes(self) -> int:
+        return self.capture + self.timeout
+
+    @property
+    def success_rate(self) -> float:
+        return self.successes / self.episodes if self.episodes else float("nan")
+
+    def ci95(self) -> tuple[float, float]:
+        return wilson_interval(self.successes, self.episodes)
+
+    @classmethod
+    def from_outcomes(cls, codes: np.ndarray) -> OutcomeCounts:
+        counts = np.bincount(codes.astype(np.intp), minlength=len(Outcome))
+        named = {name: int(counts[o]) for o, name in zip(Outcome, OUTCOME_NAMES) if o != Outcome.RUNNING}
+        return cls(episodes=int(codes.size), **named)
+
+    def as_dict(self) -> dict:
+        low, high = self.ci95()
+        return {
+            "episodes": self.episodes,
+            "success_rate": self.success_rate,
+            "ci95": [low, high],
+            "capture": self.capture,
+            "breach": self.breach,
+            "collision": self.collision,
+            "timeout": self.timeout,
+            "passed": self.passed,
+        }
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
+    """95% Wilson score interval for a binomial proportion."""
+    if trials == 0:
+        return (0.0, 1.0)
+    p = successes / trials
+    denom = 1 + z**2 / trials
+    centre = (p + z**2 / (2 * trials)) / denom
+    half = z * np.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+
+
+def play(cfg: EnvConfig, defender: Controller, attacker: Controller, episodes: int, seed: int,
+         batch: int = 1024, on_progress: Callable[[int], None] | None = None) -> np.ndarray:
+    """Play `episodes` episodes, `batch` at a time; returns each episode's Outcome code.
+
+    The result depends only on (cfg, controllers, episodes, seed, batch).
+    """
+    rng = np.random.default_rng(seed)
+    codes = np.zeros(episodes, dtype=np.int8)
+    for start in range(0, episodes, batch):
+        size = min(batch, episodes - start)
+        codes[start:start + size] = play_batch(cfg, defender, attacker, size, rng)
+        if on_progress is not None:
+            on_progress(size)
+    return codes
+
+
+def play_batch(cfg: EnvConfig, defender: Controller, attacker: Controller, size: int,
+               rng: np.random.Generator) -> np.ndarray:
+    """One batch of episodes played to the end; finished rows are dropped as they end."""
+    state, obs = core.reset(cfg, rng, size)
+    codes = np.zeros(size, dtype=np.int8)
+    alive = np.arange(size)
+    while alive.size:
+        actions = np.concatenate([defender(obs.defender), attacker(obs.attacker)[:, None]], 1)
+        result = core.step(cfg, state, actions, core.sample_noise(cfg, rng, alive.size))
+        ended = result.outcome != Outcome.RUNNING
+        codes[alive[ended]] = result.outcome[ended]
+        keep = ~ended
+        alive = alive[keep]
+        state = result.state.take(keep)
+        obs = core.Observation(result.obs.defender[keep], result.obs.attacker[keep])
+    return codes

@@ -1,0 +1,1 @@
+"""The league: phases, opponent pool, ensembles, ratings, storage and service."""

@@ -1,0 +1,1 @@
+"""RLModules: ARBoids, its benchmarks and the scripted pool members."""
