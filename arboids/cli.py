@@ -1,5 +1,184 @@
+"""The `arboids` command line: evaluate, render episodes, train, run the league and the API.
+
+Heavy imports (RLlib, torch, SQLAlchemy) happen inside the commands that need them, so that
+`arboids --help` and the simulator commands start quickly.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Literal
+
 import typer
-app = typer.Typer()
+
+
+
+app = typer.Typer(help="ARBoids defenders for multi-USV target defense, in an adversarial league.",
+                  no_args_is_help=True, pretty_exceptions_enable=False)
+
+
+
+def _parse_agilities(text: str) -> list[float]:
+    try:
+        values = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise typer.BadParameter(f"--agility must be comma-separated numbers, got {text!r}")
+    if not values or any(v <= 0 for v in values):
+        raise typer.BadParameter(f"--agility needs positive numbers, got {text!r}")
+    return values
+
+
+def _controller(name: str, side: Literal["defender", "attacker"]):
+    """A scripted controller by name, or a learned one from a snapshot / checkpoint directory."""
+    from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS
+
+    scripted = SCRIPTED_DEFENDERS if side == "defender" else SCRIPTED_ATTACKERS
+    if name in scripted:
+        return scripted[name]
+    path = Path(name)
+    if not path.is_dir():
+        raise typer.BadParameter(
+            f"--{side} {name!r} is neither a scripted {side} ({', '.join(scripted)}) "
+            "nor a snapshot or checkpoint directory"
+        )
+    from arboids.policies.snapshot import load_controller
+
+    return load_controller(path)
+
+
 @app.command()
-def hello():
-    print("hi")
+def evaluate(
+    defender: Annotated[str, typer.Option(help="'boids' or a snapshot/checkpoint directory.")] = "boids",
+    attacker: Annotated[str, typer.Option(help="'apf' or a snapshot directory.")] = "apf",
+    agility: Annotated[str, typer.Option(help="Comma-separated attacker agilities L.")] = "1.5,2.0,2.5,3.0",
+    defenders: Annotated[int, typer.Option(min=1, max=64, help="Team size n.")] = 3,
+    episodes: Annotated[int, typer.Option(min=1, help="Episodes per agility.")] = 1000,
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    protocol: Annotated[str, typer.Option(help="paper | release")] = "paper",
+    boids_form: Annotated[str, typer.Option(help="release | paper")] = "release",
+    batch: Annotated[int, typer.Option(min=1, help="Episodes simulated at once.")] = 1024,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    plot: Annotated[Path | None, typer.Option(help="Save success vs agility to this image.")] = None,
+):
+    """Success rate (95% Wilson interval) and outcome counts per agility."""
+    from pydantic import ValidationError
+    from tqdm import tqdm
+
+    from arboids.envs import EnvConfig
+    from arboids.envs.rollout import OutcomeCounts, play
+
+    agilities = _parse_agilities(agility)
+    try:
+        configs = [EnvConfig(n_defenders=defenders, agility=L, protocol=protocol, boids_form=boids_form)
+                   for L in agilities]
+    except ValidationError as err:
+        raise typer.BadParameter(str(err))
+    defend, attack = _controller(defender, "defender"), _controller(attacker, "attacker")
+
+    results = []
+    with tqdm(total=episodes * len(configs), unit="ep", desc="evaluate", leave=False) as bar:
+        for cfg, L in zip(configs, agilities):
+            bar.set_postfix(L=L)
+            codes = play(cfg, defend, attack, episodes, seed, batch, on_progress=bar.update)
+            results.append({"agility": L, "defenders": defenders,
+                            **OutcomeCounts.from_outcomes(codes).as_dict()})
+    if as_json:
+        typer.echo(json.dumps({"results": results}))
+    else:
+        typer.echo(format_table(results, f"{defender} vs {attacker}, n = {defenders}, {protocol} protocol"))
+    if plot is not None:
+        save_success_plot(results, plot, f"{defender} vs {attacker} (n = {defenders})")
+        typer.echo(f"plot saved to {plot}", err=as_json)
+
+
+def format_table(results: list[dict], title: str) -> str:
+    header = f"{'L':>5} {'success':>8} {'95% CI':>15} {'capture':>8} {'breach':>7} {'collision':>9} {'timeout':>8}"
+    lines = [title, header, "-" * len(header)]
+    for row in results:
+        low, high = row["ci95"]
+        lines.append(
+            f"{row['agility']:>5.2f} {row['success_rate']:>8.1%} {f'[{low:.1%}, {high:.1%}]':>15} "
+            f"{row['capture']:>8} {row['breach']:>7} {row['collision']:>9} {row['timeout']:>8}"
+        )
+    return "\n".join(lines)
+
+
+def save_success_plot(results: list[dict], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    agility = [r["agility"] for r in results]
+    rate = [r["success_rate"] for r in results]
+    err = [[r["success_rate"] - r["ci95"][0] for r in results], [r["ci95"][1] - r["success_rate"] for r in results]]
+    fig, ax = plt.subplots(figsize=(5, 3.5), dpi=110)
+    ax.errorbar(agility, rate, yerr=err, marker="o", capsize=3)
+    ax.set_xlabel("attacker agility L")
+    ax.set_ylabel("defender success rate")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.set_title(title)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+
+
+@app.command()
+def episode(
+    out: Annotated[Path, typer.Option(help="Directory for episode.png and episode.gif.")] = Path("episode"),
+    defender: str = "boids",
+    attacker: str = "apf",
+    defenders: Annotated[int, typer.Option(min=1, max=64)] = 3,
+    agility: Annotated[float, typer.Option(min=0.01)] = 2.0,
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    gif: Annotated[bool, typer.Option(help="Also write the animation.")] = True,
+):
+    """Play one episode and save its trajectory plot (and GIF animation)."""
+    import numpy as np
+
+    from arboids.envs import TargetDefenseEnv
+    from arboids.envs.render import save_animation, save_trajectory_plot
+
+    defend, attack = _controller(defender, "defender"), _controller(attacker, "attacker")
+    env = TargetDefenseEnv(n_defenders=defenders, agility=agility)
+    obs, _ = env.reset(seed=seed)
+    infos = {}
+    while env.agents:
+        team = defend(np.stack([obs[name] for name in env.defenders])[None])[0]
+        actions = {name: team[i] for i, name in enumerate(env.defenders)}
+        actions["attacker_0"] = attack(obs["attacker_0"][None])[0]
+        obs, _, _, _, infos = env.step(actions)
+    outcome = infos["attacker_0"]["outcome"]
+    out.mkdir(parents=True, exist_ok=True)
+    png = save_trajectory_plot(env.trajectory, out / "episode.png",
+                               f"{defender} vs {attacker}: {outcome} after {(len(env.trajectory) - 1) * 0.2:.1f} s")
+    typer.echo(f"{outcome}; trajectory plot: {png}")
+    if gif:
+        typer.echo(f"animation: {save_animation(env.trajectory, out / 'episode.gif')}")
+
+
+@app.command()
+def train(
+    config: Annotated[Path, typer.Option(exists=True, dir_okay=False, help="Training config YAML.")],
+    out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/<name>-<time>).")] = None,
+):
+    """Train a defender with RLlib SAC against the frozen APF attacker."""
+    from arboids.training import train as run_training
+
+    typer.echo(f"run directory: {run_training(config, out)}")
+
+
+@app.command()
+def serve(
+    host: Annotated[str, typer.Option(help="Bind address; 127.0.0.1 unless told otherwise.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(min=1, max=65535)] = 8000,
+):
+    """Serve the league HTTP API (OpenAPI at /openapi.json)."""
+    from arboids.league.api import serve as run_server
+
+    run_server(host=host, port=port)
+
+
+if __name__ == "__main__":
+    app()

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import controllers, dynamics, observations, outcomes, rewards
+from . import dynamics, observations, outcomes, rewards
 from .config import EnvConfig
 from .outcomes import Outcome
 
@@ -88,7 +88,10 @@ def sample_noise(cfg: EnvConfig, rng: np.random.Generator, batch: int) -> Noise:
         current_r=rng.normal(0.0, cfg.current_std_yaw, shape),
         apf_x=rng.normal(0.0, cfg.apf_noise, batch),
         apf_y=rng.normal(0.0, cfg.apf_noise, batch),
-        s_at=rng.standard_normal((batch, cfg.n_defenders, 6)),
+        # Drawn only when configured, so that noise-free runs skip ~60% of the draws.
+        s_at=(rng.standard_normal((batch, cfg.n_defenders, 6))
+              if cfg.obs_noise_distance or cfg.obs_noise_bearing
+              else np.zeros((batch, cfg.n_defenders, 6))),
     )
 
 
@@ -117,24 +120,14 @@ def initial_state(cfg: EnvConfig, rng: np.random.Generator, batch: int) -> State
 
 def observe(cfg: EnvConfig, state: State, noise: Noise) -> Observation:
     """Both sides' observations, including the Boids and APF actions they carry."""
-    n = cfg.n_defenders
     vel_x, vel_y = state.ground_velocity()
-    dx, dy, dpsi = state.x[:, :n], state.y[:, :n], state.psi[:, :n]
-    ax, ay, apsi = state.x[:, n], state.y[:, n], state.psi[:, n]
-
-    boids = controllers.boids_forces(dx, dy, vel_x[:, :n], vel_y[:, :n], ax, ay, cfg.boids_form)
-    left, right = controllers.force_to_thrust(*boids["total"], dpsi)
-    a_boids = dynamics.action_from_thrust(np.stack([left, right], -1), 1.0)
-
-    fx, fy = controllers.apf_force(ax, ay, dx, dy, noise.apf_x, noise.apf_y)
-    left, right = controllers.force_to_thrust(fx, fy, apsi, state.agility)
-    a_apf = dynamics.action_from_thrust(np.stack([left, right], -1), state.agility)
-
-    defender = observations.defender_observation(
-        dx, dy, dpsi, vel_x[:, :n], vel_y[:, :n], ax, ay, vel_x[:, n], vel_y[:, n],
-        boids, a_boids, noise.s_at, cfg.obs_noise_distance, cfg.obs_noise_bearing,
+    defender = observations.defender_observations(
+        state.x, state.y, state.psi, vel_x, vel_y, noise.s_at,
+        cfg.obs_noise_distance, cfg.obs_noise_bearing, cfg.boids_form == "paper",
     )
-    attacker = observations.attacker_observation(ax, ay, apsi, dx, dy, a_apf)
+    attacker = observations.attacker_observations(
+        state.x, state.y, state.psi, state.agility, noise.apf_x, noise.apf_y
+    )
     return Observation(defender, attacker)
 
 
@@ -148,9 +141,8 @@ def step(cfg: EnvConfig, state: State, actions: np.ndarray, noise: Noise) -> Ste
 
     actions: (B, N, 2) in [-1, 1] action units, defenders then the attacker.
     """
-    n = cfg.n_defenders
-    boat_agility = np.ones((state.batch, cfg.n_boats))
-    boat_agility[:, n] = state.agility
+    boat_agility = np.ones((state.batch, cfg.n_boats, 1))
+    boat_agility[:, -1, 0] = state.agility
     thrust = dynamics.thrust_from_action(actions, boat_agility)
     x, y, psi, u, v, r = dynamics.integrate(
         state.x, state.y, state.psi, state.u, state.v, state.r,
@@ -159,30 +151,15 @@ def step(cfg: EnvConfig, state: State, actions: np.ndarray, noise: Noise) -> Ste
     new = State(x, y, psi, u, v, r, noise.current_x, noise.current_y, noise.current_r,
                 state.agility, state.t + 1)
 
-    ax, ay = x[:, n], y[:, n]
-    to_attacker_x, to_attacker_y = ax[:, None] - x[:, :n], ay[:, None] - y[:, :n]
-    defender_attacker = np.hypot(to_attacker_x, to_attacker_y)
-    collided = outcomes.colliding(outcomes.pair_distances(x[:, :n], y[:, :n]))
-    outcome = outcomes.classify(
-        attacker_range=np.hypot(ax, ay),
-        defender_attacker_dist=defender_attacker,
-        defender_range=np.hypot(x[:, :n], y[:, :n]),
-        collided=collided,
-        t=new.t,
-        horizon=cfg.horizon_steps,
-        release_rule=cfg.protocol == "release",
-    )
-    parts = rewards.defender_rewards(outcome, defender_attacker, collided, to_attacker_x,
-                                     to_attacker_y, ax, ay)
-    total = parts["main"] + parts["collision"]
-    if cfg.formation_reward:
-        total = total + parts["formation"]
+    outcome, collided = outcomes.judge(x, y, new.t, cfg.horizon_steps, cfg.protocol == "release")
+    main, formation, collision = rewards.defender_rewards(outcome, collided, x, y)
+    total = main + collision + formation if cfg.formation_reward else main + collision
     return StepResult(
         state=new,
         obs=observe(cfg, new, noise),
         defender_reward=total,
-        reward_parts=parts,
-        attacker_reward=rewards.attacker_reward(outcome, defender_attacker.min(-1), ax, ay, psi[:, n]),
+        reward_parts={"main": main, "formation": formation, "collision": collision},
+        attacker_reward=rewards.attacker_reward(outcome, x, y, psi),
         outcome=outcome,
         terminated=(outcome != Outcome.RUNNING) & (outcome != Outcome.TIMEOUT),
         truncated=outcome == Outcome.TIMEOUT,

@@ -1,13 +1,15 @@
 """WAM-V boat dynamics (planar 3-DoF, Fossen ch. 6), batched over any leading axes.
 
-Body velocity relative to the water is nu_r = (u, v, r). The ground velocity adds the current.
+Body velocity relative to the water is nu_r = (u, v, r). The ground velocity nu adds the current.
     M nu_r' = tau - C_RB(nu) nu - C_A(nu_r) nu_r - D nu_r - D_n(nu_r) nu_r
-M is constant and diagonal, so the solve is three divisions.
+M is constant and diagonal, so the solve is three divisions. The hot loops are compiled with
+numba: a loop over boats there costs what one numpy operation costs, at any batch size.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 DT = 0.05  # integration step (s)
 SUBSTEPS = 4  # per 0.2-s action
@@ -29,19 +31,22 @@ TAU_MIN = -500.0
 TAU_MAX = 1000.0
 
 
-def thrust_from_action(action: np.ndarray, agility: np.ndarray | float) -> np.ndarray:
-    """Policy action in [-1, 1] per propeller -> thrust (N), clipped to the boat's limits."""
-    agility = np.asarray(agility, dtype=np.float64)[..., None]
+def thrust_from_action(action: np.ndarray, agility) -> np.ndarray:
+    """Policy action in [-1, 1] per propeller -> thrust (N), clipped to the boat's limits.
+
+    agility broadcasts against action (1 for defenders, L_agi for the attacker).
+    """
     thrust = agility * (750.0 * action + 250.0)
     return np.clip(thrust, agility * TAU_MIN, agility * TAU_MAX)
 
 
-def action_from_thrust(thrust: np.ndarray, agility: np.ndarray | float) -> np.ndarray:
-    """Inverse of `thrust_from_action` on the boat's thrust range."""
-    agility = np.asarray(agility, dtype=np.float64)[..., None]
+@njit(cache=True)
+def action_from_thrust(thrust, agility):
+    """Inverse of `thrust_from_action` on the boat's thrust range (scalars or arrays)."""
     return (thrust / agility - 250.0) / 750.0
 
 
+@njit(cache=True)
 def accelerations(u, v, r, ug, vg, rg, thrust_l, thrust_r):
     """(u', v', r') for relative velocity (u, v, r) and ground velocity (ug, vg, rg), body axes."""
     tau_x = thrust_l + thrust_r
@@ -50,9 +55,9 @@ def accelerations(u, v, r, ug, vg, rg, thrust_l, thrust_r):
     coriolis_x = -MASS * vg * rg + Y_VDOT * v * r
     coriolis_y = MASS * ug * rg - X_UDOT * u * r
     coriolis_n = (X_UDOT - Y_VDOT) * u * v
-    damping_x = -(X_U + X_UU * np.abs(u)) * u
-    damping_y = -(Y_V + Y_VV * np.abs(v)) * v
-    damping_n = -(N_R + N_RR * np.abs(r)) * r
+    damping_x = -(X_U + X_UU * abs(u)) * u
+    damping_y = -(Y_V + Y_VV * abs(v)) * v
+    damping_n = -(N_R + N_RR * abs(r)) * r
     return (
         (tau_x - coriolis_x - damping_x) / M_U,
         (-coriolis_y - damping_y) / M_V,
@@ -60,27 +65,37 @@ def accelerations(u, v, r, ug, vg, rg, thrust_l, thrust_r):
     )
 
 
+@njit(cache=True)
 def integrate(x, y, psi, u, v, r, current_x, current_y, current_r, thrust_l, thrust_r):
-    """Advance one action (four explicit-Euler substeps) under constant thrust and current.
+    """Advance every boat by one action (four explicit-Euler substeps) under constant thrust.
 
-    Position (x, y) and heading psi are world-frame; (u, v, r) is the velocity relative to the
-    water in body axes; the current offsets the ground velocity in world axes. Any shape.
+    All arguments are (B, N) arrays. Position (x, y) and heading psi are world-frame; (u, v, r)
+    is the velocity relative to the water in body axes; the current offsets the ground velocity
+    in world axes. Returns new (x, y, psi, u, v, r).
     """
-    for _ in range(SUBSTEPS):
-        cos, sin = np.cos(psi), np.sin(psi)
-        ground_x = cos * u - sin * v + current_x
-        ground_y = sin * u + cos * v + current_y
-        ground_r = r + current_r
-        ug = cos * ground_x + sin * ground_y
-        vg = -sin * ground_x + cos * ground_y
-        du, dv, dr = accelerations(u, v, r, ug, vg, ground_r, thrust_l, thrust_r)
-        x = x + DT * ground_x
-        y = y + DT * ground_y
-        psi = psi + DT * ground_r
-        u, v, r = u + DT * du, v + DT * dv, r + DT * dr
-    return x, y, wrap_angle(psi), u, v, r
+    x, y, psi, u, v, r = x.copy(), y.copy(), psi.copy(), u.copy(), v.copy(), r.copy()
+    for b in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            for _ in range(SUBSTEPS):
+                cos, sin = np.cos(psi[b, k]), np.sin(psi[b, k])
+                ground_x = cos * u[b, k] - sin * v[b, k] + current_x[b, k]
+                ground_y = sin * u[b, k] + cos * v[b, k] + current_y[b, k]
+                ground_r = r[b, k] + current_r[b, k]
+                ug = cos * ground_x + sin * ground_y
+                vg = -sin * ground_x + cos * ground_y
+                du, dv, dr = accelerations(u[b, k], v[b, k], r[b, k], ug, vg, ground_r,
+                                           thrust_l[b, k], thrust_r[b, k])
+                x[b, k] += DT * ground_x
+                y[b, k] += DT * ground_y
+                psi[b, k] += DT * ground_r
+                u[b, k] += DT * du
+                v[b, k] += DT * dv
+                r[b, k] += DT * dr
+            psi[b, k] = wrap_angle(psi[b, k])
+    return x, y, psi, u, v, r
 
 
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def wrap_angle(angle):
     """Wrap to [-pi, pi)."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi

@@ -9,13 +9,16 @@ Attacker row, length 10:
     [2:8]   (d, phi) of up to 3 nearest defenders within 15 m, nearest first; zeros otherwise
     [8:10]  privileged: the APF action a_APF, for the scripted attacker (learned ones ignore it)
 Distances in m, speeds in m/s, angles in rad wrapped to [-pi, pi), actions in [-1, 1].
+The Boids forces are the weighted ones the Boids controller sums.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from .dynamics import wrap_angle
+from .controllers import apf_force, boids_forces, force_to_thrust
+from .dynamics import action_from_thrust, wrap_angle
 
 S_AT = slice(0, 6)
 S_BOIDS = slice(6, 14)
@@ -27,9 +30,6 @@ A_APF = slice(8, 10)
 ATTACKER_OBS_DIM = 10
 ATTACKER_SENSED = 3
 ATTACKER_SENSING_RANGE = 15.0
-# s_AT entries that get distance / bearing noise (speed gets none).
-_S_AT_DISTANCES = np.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
-_S_AT_BEARINGS = np.array([0.0, 1.0, 0.0, 1.0, 0.0, 1.0])
 
 
 def defender_obs_dim(n_defenders: int) -> int:
@@ -41,57 +41,69 @@ def n_teammates(obs_dim: int) -> int:
     return (obs_dim - S_D_START) // 2
 
 
-def teammate_index(n: int) -> np.ndarray:
-    """(n, n-1) indices of each defender's teammates."""
-    return np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=np.intp).reshape(n, n - 1)
+@njit(cache=True)
+def defender_observations(x, y, psi, vel_x, vel_y, s_at_noise, noise_distance, noise_bearing,
+                          paper_form):
+    """(B, n, 14 + 2(n-1)) float32 observations of the n defenders of every environment.
+
+    x, y, psi, vel_x, vel_y: (B, N) world-frame poses and ground velocities, attacker last;
+    s_at_noise: (B, n, 6) standard normals, scaled by noise_distance / noise_bearing.
+    """
+    batch, n = x.shape[0], x.shape[1] - 1
+    obs = np.zeros((batch, n, S_D_START + 2 * (n - 1)), dtype=np.float32)
+    for b in range(batch):
+        ax, ay = x[b, n], y[b, n]
+        forces = boids_forces(x[b, :n], y[b, :n], vel_x[b, :n], vel_y[b, :n], ax, ay, paper_form)
+        attacker_speed = np.hypot(vel_x[b, n], vel_y[b, n])
+        attacker_course = np.arctan2(vel_y[b, n], vel_x[b, n])
+        for i in range(n):
+            row, heading = obs[b, i], psi[b, i]
+            noise = s_at_noise[b, i]
+            row[0] = abs(np.hypot(x[b, i], y[b, i]) + noise_distance * noise[0])
+            row[1] = wrap_angle(np.arctan2(-y[b, i], -x[b, i]) - heading + noise_bearing * noise[1])
+            row[2] = abs(np.hypot(ax - x[b, i], ay - y[b, i]) + noise_distance * noise[2])
+            row[3] = wrap_angle(np.arctan2(ay - y[b, i], ax - x[b, i]) - heading + noise_bearing * noise[3])
+            row[4] = attacker_speed
+            row[5] = wrap_angle(attacker_course - heading + noise_bearing * noise[5])
+            total_x, total_y = 0.0, 0.0
+            for f in range(4):
+                fx, fy = forces[i, f, 0], forces[i, f, 1]
+                total_x += fx
+                total_y += fy
+                if f < 3:  # separation, alignment, cohesion; attraction is in s_AT already
+                    row[6 + 2 * f] = np.hypot(fx, fy)
+                    row[7 + 2 * f] = wrap_angle(np.arctan2(fy, fx) - heading)
+            left, right = force_to_thrust(total_x, total_y, heading, 1.0)
+            row[12], row[13] = action_from_thrust(left, 1.0), action_from_thrust(right, 1.0)
+            col = S_D_START
+            for j in range(n):
+                if j == i:
+                    continue
+                dx, dy = x[b, j] - x[b, i], y[b, j] - y[b, i]
+                row[col] = np.hypot(dx, dy)
+                row[col + 1] = wrap_angle(np.arctan2(dy, dx) - heading)
+                col += 2
+    return obs
 
 
-def polar(dx, dy, heading):
-    """(distance, bearing relative to heading) of vectors (dx, dy)."""
-    return np.hypot(dx, dy), wrap_angle(np.arctan2(dy, dx) - heading)
-
-
-def defender_observation(x, y, psi, vel_x, vel_y, attacker_x, attacker_y, attacker_vx,
-                         attacker_vy, boids, a_boids, s_at_noise, noise_distance, noise_bearing):
-    """(B, n, 14 + 2(n-1)) defender observations; world-frame inputs of shape (B, n) / (B,)."""
-    n = x.shape[-1]
-    target = polar(-x, -y, psi)
-    attacker = polar(attacker_x[:, None] - x, attacker_y[:, None] - y, psi)
-    speed = np.broadcast_to(np.hypot(attacker_vx, attacker_vy)[:, None], x.shape)
-    direction = wrap_angle(np.arctan2(attacker_vy, attacker_vx)[:, None] - psi)
-    s_at = np.stack([*target, *attacker, speed, direction], -1)
-    s_at = s_at + s_at_noise * (noise_distance * _S_AT_DISTANCES + noise_bearing * _S_AT_BEARINGS)
-    s_at[..., 1::2] = wrap_angle(s_at[..., 1::2])
-    s_at[..., 0] = np.abs(s_at[..., 0])
-    s_at[..., 2] = np.abs(s_at[..., 2])
-
-    parts = [s_at]
-    for name in ("separation", "alignment", "cohesion"):
-        fx, fy = boids[name]
-        parts.append(np.stack(polar(fx, fy, psi), -1))
-    parts.append(a_boids)
-    if n > 1:
-        others = teammate_index(n)
-        rows = np.arange(n)[:, None]
-        dx = x[:, others] - x[:, rows]
-        dy = y[:, others] - y[:, rows]
-        dist, bearing = polar(dx, dy, psi[:, :, None])
-        parts.append(np.stack([dist, bearing], -1).reshape(*x.shape, 2 * (n - 1)))
-    return np.concatenate(parts, -1).astype(np.float32)
-
-
-def attacker_observation(attacker_x, attacker_y, attacker_psi, defender_x, defender_y, a_apf):
-    """(B, 10) attacker observations."""
-    batch, n = defender_x.shape
-    target = np.stack(polar(-attacker_x, -attacker_y, attacker_psi), -1)
-    dist, bearing = polar(defender_x - attacker_x[:, None], defender_y - attacker_y[:, None],
-                          attacker_psi[:, None])
-    k = min(ATTACKER_SENSED, n)
-    nearest = np.argsort(dist, axis=-1, kind="stable")[:, :k]
-    dist = np.take_along_axis(dist, nearest, -1)
-    bearing = np.take_along_axis(bearing, nearest, -1)
-    seen = dist < ATTACKER_SENSING_RANGE
-    sensed = np.zeros((batch, ATTACKER_SENSED, 2))
-    sensed[:, :k, 0] = np.where(seen, dist, 0.0)
-    sensed[:, :k, 1] = np.where(seen, bearing, 0.0)
-    return np.concatenate([target, sensed.reshape(batch, -1), a_apf], -1).astype(np.float32)
+@njit(cache=True)
+def attacker_observations(x, y, psi, agility, apf_noise_x, apf_noise_y):
+    """(B, 10) float32 attacker observations; x, y, psi: (B, N) with the attacker last."""
+    batch, n = x.shape[0], x.shape[1] - 1
+    obs = np.zeros((batch, ATTACKER_OBS_DIM), dtype=np.float32)
+    for b in range(batch):
+        ax, ay, heading = x[b, n], y[b, n], psi[b, n]
+        obs[b, 0] = np.hypot(ax, ay)
+        obs[b, 1] = wrap_angle(np.arctan2(-ay, -ax) - heading)
+        dist = np.hypot(x[b, :n] - ax, y[b, :n] - ay)
+        order = np.argsort(dist, kind="mergesort")
+        for slot in range(min(ATTACKER_SENSED, n)):
+            j = order[slot]
+            if dist[j] < ATTACKER_SENSING_RANGE:
+                obs[b, 2 + 2 * slot] = dist[j]
+                obs[b, 3 + 2 * slot] = wrap_angle(np.arctan2(y[b, j] - ay, x[b, j] - ax) - heading)
+        fx, fy = apf_force(ax, ay, x[b, :n], y[b, :n], apf_noise_x[b], apf_noise_y[b])
+        left, right = force_to_thrust(fx, fy, heading, agility[b])
+        obs[b, 8] = action_from_thrust(left, agility[b])
+        obs[b, 9] = action_from_thrust(right, agility[b])
+    return obs

@@ -9,6 +9,7 @@ from __future__ import annotations
 from enum import IntEnum
 
 import numpy as np
+from numba import njit
 
 TARGET_RADIUS = 15.0
 CAPTURE_RADIUS = 5.0
@@ -24,35 +25,43 @@ class Outcome(IntEnum):
     TIMEOUT = 5
 
 
-DEFENDER_WINS = (Outcome.CAPTURE, Outcome.TIMEOUT)
 OUTCOME_NAMES = [o.name.lower() for o in Outcome]
+_BREACH, _COLLISION, _CAPTURE, _PASSED, _TIMEOUT = 1, 2, 3, 4, 5  # compiled-code copies
 
 
-def pair_distances(x, y):
-    """(B, n, n) distances between defenders."""
-    return np.hypot(x[:, :, None] - x[:, None, :], y[:, :, None] - y[:, None, :])
+@njit(cache=True)
+def judge(x, y, t, horizon, release_rule):
+    """Outcome code (B,) and which defenders collided (B, n), for the state after a step.
 
-
-def colliding(pair_dist):
-    """(B, n) defenders within the collision distance of another defender."""
-    n = pair_dist.shape[-1]
-    return ((pair_dist <= COLLISION_DISTANCE) & ~np.eye(n, dtype=bool)).any(-1)
-
-
-def classify(attacker_range, defender_attacker_dist, defender_range, collided, t, horizon,
-             release_rule):
-    """Outcome code (B,) for the state reached after a step, in SPEC priority order."""
-    breach = attacker_range <= TARGET_RADIUS
-    collision = collided.any(-1)
-    capture = (defender_attacker_dist < CAPTURE_RADIUS).any(-1)
-    passed = release_rule & (attacker_range < defender_range.min(-1))
-    timeout = t >= horizon
-    return np.select(
-        [breach, collision, capture, passed, timeout],
-        [Outcome.BREACH, Outcome.COLLISION, Outcome.CAPTURE, Outcome.PASSED, Outcome.TIMEOUT],
-        Outcome.RUNNING,
-    ).astype(np.int8)
+    x, y: (B, N) positions with the attacker last; t: (B,) actions taken so far.
+    """
+    batch, n = x.shape[0], x.shape[1] - 1
+    outcome = np.zeros(batch, dtype=np.int8)
+    collided = np.zeros((batch, n), dtype=np.bool_)
+    for b in range(batch):
+        ax, ay = x[b, n], y[b, n]
+        attacker_range = np.hypot(ax, ay)
+        captured = False
+        closest_defender_range = np.inf
+        for i in range(n):
+            if np.hypot(ax - x[b, i], ay - y[b, i]) < CAPTURE_RADIUS:
+                captured = True
+            closest_defender_range = min(closest_defender_range, np.hypot(x[b, i], y[b, i]))
+            for j in range(i + 1, n):
+                if np.hypot(x[b, i] - x[b, j], y[b, i] - y[b, j]) <= COLLISION_DISTANCE:
+                    collided[b, i] = collided[b, j] = True
+        if attacker_range <= TARGET_RADIUS:
+            outcome[b] = _BREACH
+        elif collided[b].any():
+            outcome[b] = _COLLISION
+        elif captured:
+            outcome[b] = _CAPTURE
+        elif release_rule and attacker_range < closest_defender_range:
+            outcome[b] = _PASSED
+        elif t[b] >= horizon:
+            outcome[b] = _TIMEOUT
+    return outcome, collided
 
 
 def defenders_win(outcome):
-    return np.isin(outcome, DEFENDER_WINS)
+    return np.isin(outcome, (Outcome.CAPTURE, Outcome.TIMEOUT))

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from .outcomes import CAPTURE_RADIUS, Outcome
+from .outcomes import _BREACH, _CAPTURE, _PASSED, CAPTURE_RADIUS
 
-_EPS = 1e-9
+EPS = 1e-9
 CAPTURE_REWARD = 100.0
 ASSIST_REWARD = 50.0
 ASSIST_RADIUS = 3 * CAPTURE_RADIUS
@@ -15,41 +16,58 @@ COLLISION_PENALTY = -50.0
 ATTACKER_SENSING = 15.0
 
 
-def defender_rewards(outcome, defender_attacker_dist, collided, to_attacker_x, to_attacker_y,
-                     attacker_x, attacker_y):
-    """Reward components, each (B, n): main, formation, collision.
+@njit(cache=True)
+def defender_rewards(outcome, collided, x, y):
+    """(main, formation, collision), each (B, n), for the state after a step.
 
-    to_attacker_x/y: (B, n) vectors from each defender to the attacker.
+    main: -100 on breach (or the release rule's pass); at capture +100 for defenders within
+    r_cap, +50 for those within 3 r_cap. formation: 0.5 d_TA . d_DA/|d_DA| - |d_DA|/n with
+    d_DA the sum of unit vectors defender -> attacker: be between target and attacker, spread.
+    collision: -50 for each defender in a collision.
     """
-    n = defender_attacker_dist.shape[-1]
-    lost = np.isin(outcome, (Outcome.BREACH, Outcome.PASSED))[:, None]
-    captured = (outcome == Outcome.CAPTURE)[:, None]
-    capture_share = np.where(
-        defender_attacker_dist <= CAPTURE_RADIUS,
-        CAPTURE_REWARD,
-        np.where(defender_attacker_dist <= ASSIST_RADIUS, ASSIST_REWARD, 0.0),
-    )
-    main = np.where(lost, BREACH_PENALTY, np.where(captured, capture_share, 0.0))
+    batch, n = x.shape[0], x.shape[1] - 1
+    main = np.zeros((batch, n))
+    formation = np.zeros((batch, n))
+    collision = np.zeros((batch, n))
+    for b in range(batch):
+        ax, ay = x[b, n], y[b, n]
+        sum_x = sum_y = 0.0
+        for i in range(n):
+            dx, dy = ax - x[b, i], ay - y[b, i]
+            dist = np.hypot(dx, dy)
+            sum_x += dx / max(dist, EPS)
+            sum_y += dy / max(dist, EPS)
+            if outcome[b] == _BREACH or outcome[b] == _PASSED:
+                main[b, i] = BREACH_PENALTY
+            elif outcome[b] == _CAPTURE:
+                if dist <= CAPTURE_RADIUS:
+                    main[b, i] = CAPTURE_REWARD
+                elif dist <= ASSIST_RADIUS:
+                    main[b, i] = ASSIST_REWARD
+            if collided[b, i]:
+                collision[b, i] = COLLISION_PENALTY
+        sum_norm = np.hypot(sum_x, sum_y)
+        attacker_range = max(np.hypot(ax, ay), EPS)
+        alignment = (ax * sum_x + ay * sum_y) / (attacker_range * max(sum_norm, EPS))
+        formation[b, :] = 0.5 * alignment - sum_norm / n
+    return main, formation, collision
 
-    # Formation: defenders should sit between target and attacker, spread around it.
-    unit = np.maximum(defender_attacker_dist, _EPS)
-    sum_x = (to_attacker_x / unit).sum(-1)
-    sum_y = (to_attacker_y / unit).sum(-1)
-    sum_norm = np.hypot(sum_x, sum_y)
-    attacker_range = np.maximum(np.hypot(attacker_x, attacker_y), _EPS)
-    alignment = (attacker_x * sum_x + attacker_y * sum_y) / (attacker_range * np.maximum(sum_norm, _EPS))
-    formation = np.broadcast_to((0.5 * alignment - sum_norm / n)[:, None], main.shape)
 
-    collision = np.where(collided, COLLISION_PENALTY, 0.0)
-    return {"main": main, "formation": formation, "collision": collision}
-
-
-def attacker_reward(outcome, nearest_defender, attacker_x, attacker_y, attacker_psi):
+@njit(cache=True)
+def attacker_reward(outcome, x, y, psi):
     """Release attacker reward (B,): proximity penalty, heading bonus, range penalty, terminal."""
-    near = nearest_defender < ATTACKER_SENSING
-    proximity = np.where(near, -5.0 / np.maximum(nearest_defender, _EPS), 0.0)
-    heading_error = np.arctan2(-attacker_y, -attacker_x) - attacker_psi
-    terminal = np.select(
-        [outcome == Outcome.BREACH, outcome == Outcome.CAPTURE], [100.0, -100.0], 0.0
-    )
-    return proximity + 0.5 * np.cos(heading_error) - 0.1 * np.hypot(attacker_x, attacker_y) + terminal
+    batch, n = x.shape[0], x.shape[1] - 1
+    reward = np.zeros(batch)
+    for b in range(batch):
+        ax, ay = x[b, n], y[b, n]
+        nearest = np.inf
+        for i in range(n):
+            nearest = min(nearest, np.hypot(ax - x[b, i], ay - y[b, i]))
+        if nearest < ATTACKER_SENSING:
+            reward[b] -= 5.0 / max(nearest, EPS)
+        reward[b] += 0.5 * np.cos(np.arctan2(-ay, -ax) - psi[b, n]) - 0.1 * np.hypot(ax, ay)
+        if outcome[b] == _BREACH:
+            reward[b] += 100.0
+        elif outcome[b] == _CAPTURE:
+            reward[b] -= 100.0
+    return reward

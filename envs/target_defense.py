@@ -134,10 +134,11 @@ class TargetDefenseEnv(ParallelEnv):
             value = np.asarray(action, dtype=np.float64)
             if value.shape != (2,):
                 raise ValueError(f"action for {agent} must have shape (2,), got shape {value.shape}: {action!r}")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"action for {agent} is not finite: {action!r}")
-            array[0, self.agent_name_mapping[agent]] = np.clip(value, -1.0, 1.0)
-        return array
+            array[0, self.agent_name_mapping[agent]] = value
+        if not np.isfinite(array).all():
+            bad = {a: actions[a] for a in actions if not np.isfinite(np.asarray(actions[a], float)).all()}
+            raise ValueError(f"actions must be finite numbers, got {bad}")
+        return np.clip(array, -1.0, 1.0, out=array)
 
 
 def env(**kwargs) -> TargetDefenseEnv:

@@ -1,0 +1,1 @@
+"""Pure league rules: opponent sampling, ensembles, ratings. No database, no web framework."""

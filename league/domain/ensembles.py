@@ -1,0 +1,167 @@
+"""Attacker ensembles and the reports that expose a defender's overfitting (SPEC section 7).
+
+An ensemble is a named set of attacker pool members with mixing weights (APF can be one). A
+defender evaluated against it gets its success against each member, against the mixture (the
+weighted mean: the success it would have if each episode drew its attacker from the weights) and
+against the worst member. The overfitting report compares three groups of attackers: those the
+defender trained against, APF (the paper's original attacker) and held-out snapshots it never met.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from arboids.envs.rollout import wilson_interval
+
+from ..config import NAME_PATTERN
+from .cells import read_counts
+
+Z95 = 1.959964
+
+
+@dataclass(frozen=True)
+class Ensemble:
+    """Members and mixing weights; the weights are stored normalised to sum to 1."""
+
+    name: str
+    members: tuple[str, ...]
+    weights: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        # Same rule as league names: ensemble names appear in URLs and on the command line.
+        if not isinstance(self.name, str) or not re.fullmatch(NAME_PATTERN, self.name):
+            raise ValueError(f"ensemble name {self.name!r} is not valid (lower-case letters, "
+                             f"digits, '_' and '-', starting with a letter or digit, at most 64 "
+                             f"characters)")
+        members, weights = tuple(self.members), tuple(float(w) for w in self.weights)
+        if not members:
+            raise ValueError(f"ensemble {self.name!r} has no members")
+        if len(members) != len(weights):
+            raise ValueError(f"ensemble {self.name!r}: {len(members)} members but "
+                             f"{len(weights)} weights")
+        if len(set(members)) != len(members):
+            raise ValueError(f"ensemble {self.name!r} repeats a member: {list(members)}")
+        bad = [w for w in weights if not (math.isfinite(w) and w >= 0)]
+        if bad:
+            raise ValueError(f"ensemble {self.name!r}: weights must be finite and >= 0, got {bad}")
+        total = sum(weights)
+        if total <= 0:
+            raise ValueError(f"ensemble {self.name!r}: weights must not all be zero")
+        object.__setattr__(self, "members", members)
+        object.__setattr__(self, "weights", tuple(w / total for w in weights))
+
+    @classmethod
+    def from_weights(cls, name: str, weights: Mapping[str, float]) -> Ensemble:
+        return cls(name, tuple(weights), tuple(weights.values()))
+
+    def mixture(self) -> dict[str, float]:
+        """{member: normalised weight}, in member order."""
+        return dict(zip(self.members, self.weights))
+
+
+@dataclass(frozen=True)
+class MemberSuccess:
+    member_id: str
+    weight: float
+    episodes: int
+    successes: int
+    success_rate: float
+    ci95: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class EnsembleReport:
+    name: str
+    members: tuple[MemberSuccess, ...]
+    mixture_success: float
+    mixture_ci95: tuple[float, float]
+    worst_member: MemberSuccess
+
+
+def ensemble_report(per_member_counts: Mapping[str, Any],
+                    weights: Ensemble | Mapping[str, float]) -> EnsembleReport:
+    """A defender's success against each ensemble member, the mixture and the worst member.
+
+    `per_member_counts` maps attacker ids to OutcomeCounts-like results (episodes, successes);
+    ids outside the ensemble are ignored. The mixture interval is a normal approximation that
+    adds the members' variances (Agresti-Coull estimates, so 0 % and 100 % cells still count).
+    """
+    ensemble = (weights if isinstance(weights, Ensemble)
+                else Ensemble.from_weights("ad-hoc", weights))
+    missing = [m for m in ensemble.members if m not in per_member_counts]
+    if missing:
+        raise ValueError(f"ensemble {ensemble.name!r}: no results for members {missing}")
+    rows, variance = [], 0.0
+    for member_id, weight in zip(ensemble.members, ensemble.weights):
+        episodes, successes = read_counts(per_member_counts[member_id])
+        if episodes == 0:
+            raise ValueError(f"ensemble {ensemble.name!r}: member {member_id!r} has 0 episodes")
+        rows.append(MemberSuccess(member_id, weight, episodes, successes, successes / episodes,
+                                  wilson_interval(successes, episodes)))
+        adjusted_n = episodes + Z95**2
+        p_adj = (successes + Z95**2 / 2) / adjusted_n
+        variance += weight**2 * p_adj * (1 - p_adj) / adjusted_n
+    mixture = sum(r.weight * r.success_rate for r in rows)
+    half = Z95 * math.sqrt(variance)
+    worst = min(rows, key=lambda r: r.success_rate)  # first in ensemble order on ties
+    return EnsembleReport(ensemble.name, tuple(rows), mixture,
+                          (max(0.0, mixture - half), min(1.0, mixture + half)), worst)
+
+
+@dataclass(frozen=True)
+class GroupSuccess:
+    """Pooled success against a group of attackers (equal episodes per cell = mean of rates)."""
+
+    member_ids: tuple[str, ...]
+    episodes: int
+    successes: int
+    success_rate: float
+    ci95: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class OverfittingReport:
+    trained: GroupSuccess
+    apf: GroupSuccess
+    held_out: GroupSuccess | None
+    # Positive gaps mean the defender does better against what it trained on: overfitting.
+    gap_vs_apf: float
+    gap_vs_held_out: float | None
+
+
+def _group(counts: Mapping[str, Any], ids: tuple[str, ...], label: str) -> GroupSuccess:
+    missing = [m for m in ids if m not in counts]
+    if missing:
+        raise ValueError(f"no results for {label} attackers {missing}")
+    pairs = [read_counts(counts[m]) for m in ids]
+    episodes, successes = sum(e for e, _ in pairs), sum(s for _, s in pairs)
+    if episodes == 0:
+        raise ValueError(f"{label} attackers {list(ids)} have 0 episodes")
+    return GroupSuccess(ids, episodes, successes, successes / episodes,
+                        wilson_interval(successes, episodes))
+
+
+def overfitting_report(counts: Mapping[str, Any], trained_against: Iterable[str],
+                       held_out: Iterable[str] = (), apf_id: str = "apf") -> OverfittingReport:
+    """Compare a defender's success against its training opponents, APF and held-out attackers.
+
+    `counts` maps attacker ids to the defender's evaluation results. APF may also be among the
+    training opponents (the first defender phase trains against it); held-out attackers may not.
+    """
+    trained, unseen = tuple(dict.fromkeys(trained_against)), tuple(dict.fromkeys(held_out))
+    if not trained:
+        raise ValueError("trained_against is empty: name the attackers the defender trained with")
+    overlap = sorted(set(trained) & set(unseen))
+    if overlap:
+        raise ValueError(f"attackers {overlap} are both trained-against and held-out")
+    trained_group = _group(counts, trained, "trained-against")
+    apf_group = _group(counts, (apf_id,), "APF")
+    held_group = _group(counts, unseen, "held-out") if unseen else None
+    return OverfittingReport(
+        trained_group, apf_group, held_group,
+        trained_group.success_rate - apf_group.success_rate,
+        None if held_group is None else trained_group.success_rate - held_group.success_rate)

@@ -1,0 +1,164 @@
+"""Per-episode choice of the frozen opponent: latest, uniform, PFSP, or a named ensemble.
+
+RLlib's `policy_mapping_fn` calls `OpponentSampler.sample(episode.id_)` for every agent of an
+episode; because the pick depends only on the seed (and the sampler's state), all agents of one
+episode get the same opponent.
+
+PFSP (prioritised fictitious self-play) weights each opponent by f(p), p being the learner's
+recent win rate against it:  f_hard(p) = (1 - p)^k  (play the opponents you lose to) and
+f_var(p) = p (1 - p)  (play the opponents you are level with).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Literal, overload
+
+import numpy as np
+
+from .ensembles import Ensemble
+from .seeds import derive_seed
+
+Weighting = Literal["hard", "var"]
+Mode = Literal["latest", "uniform", "pfsp", "ensemble"]
+MODES: tuple[str, ...] = ("latest", "uniform", "pfsp", "ensemble")
+WEIGHTINGS: tuple[str, ...] = ("hard", "var")
+
+
+@overload
+def pfsp_weights(win_rates: Mapping[str, float], weighting: Weighting = ...,
+                 k: float = ...) -> dict[str, float]: ...
+@overload
+def pfsp_weights(win_rates: Sequence[float] | np.ndarray, weighting: Weighting = ...,
+                 k: float = ...) -> np.ndarray: ...
+def pfsp_weights(win_rates, weighting="hard", k=2.0):
+    """Normalised PFSP sampling weights from the learner's win rate against each opponent.
+
+    A mapping {opponent: p} gives a dict in the same order; a sequence gives an array. When every
+    raw weight is zero (hard: the learner beats everyone; var: every p is 0 or 1) the weights are
+    uniform, so sampling never stalls.
+    """
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    if not np.isfinite(k) or k < 0:
+        raise ValueError(f"k must be a finite number >= 0, got {k!r}")
+    keys = list(win_rates) if isinstance(win_rates, Mapping) else None
+    p = np.asarray(list(win_rates.values()) if keys is not None else win_rates, dtype=float)
+    if p.ndim != 1 or p.size == 0:
+        raise ValueError(f"win_rates must be a non-empty 1-D collection, got shape {p.shape}")
+    if not np.all((p >= 0) & (p <= 1)):  # also rejects NaN
+        raise ValueError(f"win rates must lie in [0, 1], got {p.tolist()}")
+    raw = (1.0 - p) ** k if weighting == "hard" else p * (1.0 - p)
+    total = raw.sum()
+    weights = raw / total if total > 0 else np.full(p.size, 1.0 / p.size)
+    return dict(zip(keys, weights.tolist())) if keys is not None else weights
+
+
+class WinRateTracker:
+    """The learner's recent win rate against each opponent, from its training episodes.
+
+    Over the last `window` episodes against an opponent, with a Beta prior worth
+    `prior_episodes` episodes of mean `prior`: p = (wins + prior * prior_episodes) /
+    (episodes + prior_episodes). An unseen opponent has p = prior, and a single lucky episode
+    does not swing PFSP to 0 or 1 (the default is Laplace's rule of succession).
+    """
+
+    def __init__(self, window: int = 100, prior: float = 0.5, prior_episodes: float = 2.0) -> None:
+        if not isinstance(window, int) or window < 1:
+            raise ValueError(f"window must be an integer >= 1, got {window!r}")
+        if not 0 <= prior <= 1:
+            raise ValueError(f"prior must be in [0, 1], got {prior!r}")
+        if not prior_episodes >= 0:
+            raise ValueError(f"prior_episodes must be >= 0, got {prior_episodes!r}")
+        self.window = window
+        self.prior = prior
+        self.prior_episodes = prior_episodes
+        self._results: dict[str, deque[bool]] = {}
+
+    def record(self, opponent_id: str, learner_won: bool) -> None:
+        """Fold one finished training episode against `opponent_id` into its win rate."""
+        results = self._results.setdefault(opponent_id, deque(maxlen=self.window))
+        results.append(bool(learner_won))
+
+    def win_rate(self, opponent_id: str) -> float:
+        results = self._results.get(opponent_id, ())
+        if not results and self.prior_episodes == 0:
+            return self.prior
+        return ((sum(results) + self.prior * self.prior_episodes)
+                / (len(results) + self.prior_episodes))
+
+    def win_rates(self, opponent_ids: Iterable[str]) -> dict[str, float]:
+        return {o: self.win_rate(o) for o in opponent_ids}
+
+    def episodes(self, opponent_id: str) -> int:
+        """Episodes against `opponent_id` inside the window (at most `window`)."""
+        return len(self._results.get(opponent_id, ()))
+
+
+class OpponentSampler:
+    """Chooses the frozen opponent of each training episode.
+
+    Modes: "latest" (the newest pool member), "uniform" (over the pool), "pfsp" (PFSP weights
+    from `tracker`), "ensemble" (the mixing weights of `ensemble`; its members are the pool).
+    """
+
+    def __init__(self, mode: Mode, pool: Iterable[str] = (), *,
+                 tracker: WinRateTracker | None = None, weighting: Weighting = "hard",
+                 k: float = 2.0, ensemble: Ensemble | None = None) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+        self.mode = mode
+        self.weighting = weighting
+        self.k = k
+        self.tracker = tracker if tracker is not None else WinRateTracker()
+        self.ensemble = ensemble
+        self._pool: list[str] = []
+        if mode == "ensemble":
+            if ensemble is None:
+                raise ValueError("mode 'ensemble' needs an ensemble")
+            if list(pool):
+                raise ValueError("mode 'ensemble' takes its pool from the ensemble; pass no pool")
+            self._pool = list(ensemble.members)
+        else:
+            if ensemble is not None:
+                raise ValueError(f"an ensemble is only used by mode 'ensemble', not {mode!r}")
+            for member_id in pool:
+                self.add(member_id)
+
+    @property
+    def pool(self) -> tuple[str, ...]:
+        """Pool members, oldest first."""
+        return tuple(self._pool)
+
+    def add(self, member_id: str) -> None:
+        """Add a new frozen snapshot; it becomes the latest."""
+        if self.mode == "ensemble":
+            raise ValueError("an ensemble's members are fixed; build a new Ensemble instead")
+        if not isinstance(member_id, str) or not member_id:
+            raise ValueError(f"member ids are non-empty strings, got {member_id!r}")
+        if member_id in self._pool:
+            raise ValueError(f"member {member_id!r} is already in the pool")
+        self._pool.append(member_id)
+
+    def probabilities(self) -> dict[str, float]:
+        """Probability of each pool member being picked for the next episode."""
+        if not self._pool:
+            raise ValueError("the opponent pool is empty: add a member before sampling")
+        if self.mode == "latest":
+            return {m: float(m == self._pool[-1]) for m in self._pool}
+        if self.mode == "uniform":
+            return {m: 1.0 / len(self._pool) for m in self._pool}
+        if self.mode == "pfsp":
+            return pfsp_weights(self.tracker.win_rates(self._pool), self.weighting, self.k)
+        return self.ensemble.mixture()
+
+    def sample(self, seed: int | str | np.random.Generator) -> str:
+        """One opponent id; the same seed (e.g. an episode id) and state give the same pick."""
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(
+            derive_seed(seed))
+        probs = self.probabilities()
+        members = list(probs)
+        return members[int(rng.choice(len(members), p=np.fromiter(probs.values(), float)))]

@@ -1,0 +1,60 @@
+"""ARBoids (SPEC section 6): a Boids prior blended with a SAC residual by a learned weight theta.
+
+    executed = theta(s) * a_DRL + (1 - theta(s)) * a_Boids        stored = (a_DRL, theta)
+
+The actor's decision features give a tanh-squashed Gaussian a_DRL; the adapter embeds
+[a_DRL, a_Boids] with FC(H/4), concatenates the decision features and maps them with one layer
+to theta = 0.5 tanh(.) + 0.5 in [0, 1]. theta is part of the stored action Box(3), so the twin
+critics score (s, a_DRL, theta) and theta learns through the critic's gradient in the actor
+loss (the adapter's weights sit in `pi`, under the actor optimizer). The entropy term covers
+a_DRL only: `policy` returns the log-probability of a_DRL alone. Exploration adds
+N(0, theta_noise) to theta and clips to [0, 1], during training only.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+from arboids.envs.observations import A_BOIDS
+
+from .networks import DefenderEncoder, SquashedGaussian
+from .sac import SACModule
+
+
+class ARBoidsHead(nn.Module):
+    """Squashed Gaussian a_DRL plus the theta adapter."""
+
+    def __init__(self, hidden: int, log_std_min: float, log_std_max: float):
+        super().__init__()
+        self.gaussian = SquashedGaussian(hidden, log_std_min, log_std_max)
+        self.adapter_in = nn.Sequential(nn.Linear(4, hidden // 4), nn.LeakyReLU())
+        self.adapter_out = nn.Linear(hidden + hidden // 4, 1)
+
+    def theta(self, features: torch.Tensor, a_drl: torch.Tensor, a_boids: torch.Tensor) -> torch.Tensor:
+        embedded = self.adapter_in(torch.cat([a_drl, a_boids], -1))
+        return 0.5 * torch.tanh(self.adapter_out(torch.cat([features, embedded], -1))) + 0.5
+
+
+class ARBoidsModule(SACModule):
+    stored_action_space = gym.spaces.Box(np.array([-1, -1, 0], np.float32), np.ones(3, np.float32))
+
+    def build_encoder(self, hidden: int, action_dim: int) -> nn.Module:
+        return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim)
+
+    def build_head(self, hidden: int) -> nn.Module:
+        return ARBoidsHead(hidden, self.settings["log_std_min"], self.settings["log_std_max"])
+
+    def policy(self, obs: torch.Tensor, sample: bool, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        features = self.pi_encoder(obs)
+        a_drl, logp = self.pi.gaussian(features, sample)
+        theta = self.pi.theta(features, a_drl, obs[..., A_BOIDS])
+        if explore:
+            theta = (theta + self.settings["theta_noise"] * torch.randn_like(theta)).clamp(0.0, 1.0)
+        return torch.cat([a_drl, theta], -1), logp
+
+    def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
+        a_drl, theta = stored[..., :2], stored[..., 2:]
+        return theta * a_drl + (1.0 - theta) * obs[..., A_BOIDS]

@@ -1,0 +1,62 @@
+"""The policy kinds, their module classes and RLModule specs.
+
+    kind           side       module             stored action
+    arboids        defender   ARBoidsModule      (a_DRL, theta)  Box(3)
+    rp             defender   ResidualModule     a_DRL           Box(2)
+    sac            defender   VanillaSACModule   a_DRL           Box(2)
+    boids          defender   BoidsModule        a_Boids         (scripted)
+    attacker_sac   attacker   AttackerSACModule  a               Box(2)
+    apf            attacker   APFModule          a_APF           (scripted)
+
+Specs carry explicit spaces, so a module that no mapping function returns at first can still
+be built. The observation space only fixes the team size a spec is *built* for: every module
+acts on any n (teammates are averaged).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
+
+from arboids.envs.observations import ATTACKER_OBS_DIM, defender_obs_dim
+
+from .arboids import ARBoidsModule
+from .residual import ResidualModule
+from .sac import AttackerSACModule, VanillaSACModule
+from .scripted import APFModule, BoidsModule
+
+MODULES: dict[str, type[RLModule]] = {
+    "arboids": ARBoidsModule,
+    "rp": ResidualModule,
+    "sac": VanillaSACModule,
+    "boids": BoidsModule,
+    "attacker_sac": AttackerSACModule,
+    "apf": APFModule,
+}
+SIDES = {"arboids": "defender", "rp": "defender", "sac": "defender", "boids": "defender",
+         "attacker_sac": "attacker", "apf": "attacker"}
+SCRIPTED = ("boids", "apf")
+
+
+def check_kind(kind: str) -> str:
+    if kind not in MODULES:
+        raise ValueError(f"unknown policy kind {kind!r}; expected one of {sorted(MODULES)}")
+    return kind
+
+
+def observation_space(side: str, n_defenders: int) -> gym.spaces.Box:
+    dim = defender_obs_dim(n_defenders) if side == "defender" else ATTACKER_OBS_DIM
+    return gym.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+
+
+def module_spec(kind: str, model_config: dict | None = None, n_defenders: int = 3,
+                inference_only: bool = False) -> RLModuleSpec:
+    module_class = MODULES[check_kind(kind)]
+    return RLModuleSpec(
+        module_class=module_class,
+        observation_space=observation_space(SIDES[kind], n_defenders),
+        action_space=module_class.stored_action_space,
+        model_config=dict(model_config or {}),
+        inference_only=inference_only,
+    )

@@ -1,0 +1,130 @@
+"""Network pieces shared by the learned policies: fixed input scaling, encoders, Gaussian head.
+
+Observations arrive in raw SI units (envs/observations.py). Each network scales them itself
+with fixed constants, so a snapshot needs no running statistics:
+    distance      d / 50 m            (attacker: sensed defenders d / 15 m, plus a seen flag)
+    speed         v / 5 m/s
+    bearing       (sin phi, cos phi)  (continuous across +-pi)
+    Boids force   log1p(magnitude)    (separation can reach ~1e5)
+    a_Boids       as is (already in [-1, 1])
+
+Encoders follow SPEC section 6: s_AT -> FC(H/2); s_Boids -> FC(H/2) (when used); each teammate ->
+one shared FC(H/4), averaged over teammates (zeros when there are none); an optional action
+embedding FC(H/4) for critics; then FC(H) -> FC(H). LeakyReLU throughout. Because teammates
+are averaged, one set of weights serves any team size n.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from arboids.envs.observations import A_BOIDS, ATTACKER_SENSING_RANGE, S_AT, S_BOIDS, S_D_START
+
+DISTANCE_SCALE = 50.0
+SPEED_SCALE = 5.0
+_S_AT_SCALE = (DISTANCE_SCALE, DISTANCE_SCALE, SPEED_SCALE)  # target, attacker, attacker velocity
+
+S_AT_FEATURES = 9  # three (scaled magnitude, sin, cos) triples
+S_BOIDS_FEATURES = 11  # three force triples + a_Boids
+TEAMMATE_FEATURES = 3
+ATTACKER_FEATURES = 15  # four (d, sin, cos) triples + three seen flags
+
+
+def _triples(pairs: torch.Tensor, magnitude: torch.Tensor) -> torch.Tensor:
+    """(..., k, 2) (magnitude, bearing) pairs -> (..., 3k) (scaled magnitude, sin, cos)."""
+    bearing = pairs[..., 1]
+    return torch.stack([magnitude, torch.sin(bearing), torch.cos(bearing)], -1).flatten(-2)
+
+
+def defender_features(obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Scaled s_AT (..., 9), s_Boids (..., 11) and teammates (..., n-1, 3) of defender rows."""
+    s_at = obs[..., S_AT].unflatten(-1, (3, 2))
+    s_at = _triples(s_at, s_at[..., 0] / s_at.new_tensor(_S_AT_SCALE))
+    forces = obs[..., S_BOIDS.start:A_BOIDS.start].unflatten(-1, (3, 2))
+    s_boids = torch.cat([_triples(forces, torch.log1p(forces[..., 0].abs())), obs[..., A_BOIDS]], -1)
+    mates = obs[..., S_D_START:].unflatten(-1, (-1, 2))
+    mates = torch.stack([mates[..., 0] / DISTANCE_SCALE, torch.sin(mates[..., 1]),
+                         torch.cos(mates[..., 1])], -1)
+    return s_at, s_boids, mates
+
+
+def attacker_features(obs: torch.Tensor) -> torch.Tensor:
+    """Scaled attacker row (..., 15); the privileged a_APF entries are dropped."""
+    pairs = obs[..., 0:8].unflatten(-1, (4, 2))
+    scale = pairs.new_tensor((DISTANCE_SCALE,) + (ATTACKER_SENSING_RANGE,) * 3)
+    seen = (pairs[..., 1:, 0] > 0).to(obs.dtype)
+    return torch.cat([_triples(pairs, pairs[..., 0] / scale), seen], -1)
+
+
+def _dense(n_in: int, n_out: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(n_in, n_out), nn.LeakyReLU())
+
+
+class DefenderEncoder(nn.Module):
+    """Defender observation (and optionally an action) -> decision features of width H."""
+
+    def __init__(self, hidden: int, use_boids: bool, action_dim: int = 0):
+        super().__init__()
+        self.use_boids = use_boids
+        self.s_at = _dense(S_AT_FEATURES, hidden // 2)
+        self.s_boids = _dense(S_BOIDS_FEATURES, hidden // 2) if use_boids else None
+        self.teammate = _dense(TEAMMATE_FEATURES, hidden // 4)
+        self.action = _dense(action_dim, hidden // 4) if action_dim else None
+        width = hidden // 2 * (2 if use_boids else 1) + hidden // 4 * (2 if action_dim else 1)
+        self.trunk = nn.Sequential(_dense(width, hidden), _dense(hidden, hidden))
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor | None = None) -> torch.Tensor:
+        s_at, s_boids, mates = defender_features(obs)
+        parts = [self.s_at(s_at)]
+        if self.use_boids:
+            parts.append(self.s_boids(s_boids))
+        if mates.shape[-2]:
+            parts.append(self.teammate(mates).mean(-2))
+        else:  # n = 1: the mean over no teammates is taken as zero
+            parts.append(obs.new_zeros(*obs.shape[:-1], self.teammate[0].out_features))
+        if self.action is not None:
+            parts.append(self.action(action))
+        return self.trunk(torch.cat(parts, -1))
+
+
+class AttackerEncoder(nn.Module):
+    """Attacker observation (and optionally an action) -> features of width H."""
+
+    def __init__(self, hidden: int, action_dim: int = 0):
+        super().__init__()
+        self.obs = _dense(ATTACKER_FEATURES, hidden // 2)
+        self.action = _dense(action_dim, hidden // 4) if action_dim else None
+        width = hidden // 2 + (hidden // 4 if action_dim else 0)
+        self.trunk = nn.Sequential(_dense(width, hidden), _dense(hidden, hidden))
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor | None = None) -> torch.Tensor:
+        parts = [self.obs(attacker_features(obs))]
+        if self.action is not None:
+            parts.append(self.action(action))
+        return self.trunk(torch.cat(parts, -1))
+
+
+class SquashedGaussian(nn.Module):
+    """Decision features -> tanh-squashed Gaussian over a 2-D action (log-std clamped)."""
+
+    def __init__(self, hidden: int, log_std_min: float, log_std_max: float, action_dim: int = 2):
+        super().__init__()
+        self.mean = nn.Linear(hidden, action_dim)
+        self.log_std = nn.Linear(hidden, action_dim)
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+
+    def forward(self, features: torch.Tensor, sample: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """(action in (-1, 1), its log-probability); the mean action and zeros if not `sample`."""
+        mean = self.mean(features)
+        if not sample:
+            return torch.tanh(mean), mean.new_zeros(mean.shape[:-1])
+        log_std = self.log_std(features).clamp(self.log_std_min, self.log_std_max)
+        noise = torch.randn_like(mean)
+        pre_tanh = mean + log_std.exp() * noise
+        gaussian_logp = -0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
+        # log(1 - tanh(u)^2) written stably: 2 (log 2 - u - softplus(-2u)).
+        squash = 2.0 * (math.log(2.0) - pre_tanh - nn.functional.softplus(-2.0 * pre_tanh))
+        return torch.tanh(pre_tanh), (gaussian_logp - squash).sum(-1)
