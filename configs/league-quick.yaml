@@ -18,4 +18,8 @@ evaluation:
   episodes_per_cell: 20
   seed: 0
   batch: 256
-training: {}
+training:
+  sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500}
+  model: {hidden: 64}
+  evaluation: {every_steps: 1500, episodes: 20}
+  runners: {checkpoint_every_steps: 1500}

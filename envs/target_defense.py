@@ -131,7 +131,10 @@ class TargetDefenseEnv(ParallelEnv):
             raise ValueError(f"no action given for {missing}")
         array = np.zeros((1, self.cfg.n_boats, 2))
         for agent, action in actions.items():
-            value = np.asarray(action, dtype=np.float64)
+            try:
+                value = np.asarray(action, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"action for {agent} must be two numbers, got {action!r}") from None
             if value.shape != (2,):
                 raise ValueError(f"action for {agent} must have shape (2,), got shape {value.shape}: {action!r}")
             array[0, self.agent_name_mapping[agent]] = value

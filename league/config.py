@@ -12,18 +12,23 @@ import hashlib
 import json
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, ValidationError,
+                      field_validator, model_validator)
 
 from arboids.envs.config import EnvConfig
+
+if TYPE_CHECKING:
+    from arboids.training.config import TrainConfig
 
 NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
 LEAGUE_FILE = "league.yaml"  # the config copy kept inside the league directory
 DATABASE_FILE = "league.db"
 
 Side = Literal["defender", "attacker"]
+LEAGUE_OWNED_TRAINING_KEYS = {"env", "total_steps", "attacker"}
 
 
 def _valid_name(value: str) -> str:
@@ -100,10 +105,34 @@ class LeagueConfig(_Section):
     phases: list[PhaseConfig] = Field(min_length=1, description="Phases, run in order.")
     sampling: SamplingConfig = Field(default_factory=SamplingConfig)
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
-    # The training engineer's `arboids.training.TrainConfig` is not in the tree yet, so this
-    # stays a mapping here; the phase runner validates it when it builds the trainer.
     training: dict[str, Any] = Field(
-        default_factory=dict, description="SAC hyperparameters passed to the trainer.")
+        default_factory=dict, description="Training settings: any section of "
+        "`arboids.training.config.TrainConfig` except the ones the league owns (env, "
+        "total_steps, attacker).")
+
+    @field_validator("training")
+    @classmethod
+    def _valid_training(cls, value: dict[str, Any]) -> dict[str, Any]:
+        # Imported here: the training package is only needed once a config has a training part.
+        from arboids.training.config import TrainConfig
+
+        owned = sorted(LEAGUE_OWNED_TRAINING_KEYS & value.keys())
+        if owned:
+            raise ValueError(f"training.{owned[0]} is set by the league (env, phases), not here")
+        try:
+            TrainConfig.model_validate(value)
+        except ValidationError as error:
+            problems = "; ".join(
+                f"training.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+            raise ValueError(problems) from None
+        return value
+
+    def train_config(self, total_steps: int) -> TrainConfig:
+        """The training settings of one phase of `total_steps` env steps."""
+        from arboids.training.config import TrainConfig
+
+        return TrainConfig.model_validate(
+            {**self.training, "env": self.env, "total_steps": total_steps})
 
     @property
     def directory(self) -> Path:

@@ -10,7 +10,7 @@ time-out from a terminal state whatever RLlib's episode does with the flags.
 The per-episode agility range can be changed between episodes with `set_agility` (the
 curriculum calls it on every env runner).
 
-env_config: the fields of `EnvConfig` plus `seed` (optional).
+env_config: the fields of `EnvConfig`. RLlib seeds each env through `reset(seed=...)`.
 """
 
 from __future__ import annotations
@@ -30,9 +30,7 @@ ATTACKER = "attacker_0"
 class DefenseMultiAgentEnv(MultiAgentEnv):
     def __init__(self, config: dict | None = None):
         super().__init__()
-        config = dict(config or {})
-        seed = config.pop("seed", None)
-        self.cfg = EnvConfig(**config)
+        self.cfg = EnvConfig(**dict(config or {}))
         n = self.cfg.n_defenders
         self.defenders = [f"defender_{i}" for i in range(n)]
         self.possible_agents = self.defenders + [ATTACKER]
@@ -41,7 +39,7 @@ class DefenseMultiAgentEnv(MultiAgentEnv):
         self.observation_spaces = {aid: observation_space("defender", n) for aid in self.defenders}
         self.observation_spaces[ATTACKER] = observation_space("attacker", n)
         self.action_spaces = {aid: thrust for aid in self.possible_agents}
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng()
         self.state = None
 
     def set_agility(self, low: float, high: float) -> None:

@@ -1,0 +1,40 @@
+"""Migrations: an empty database upgrades to the schema the models describe."""
+
+from alembic.autogenerate import compare_metadata
+from alembic.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlalchemy import inspect, text
+
+from arboids.league.storage import open_database
+from arboids.league.storage.db import alembic_config
+from arboids.league.storage.models import Base
+
+
+def test_upgrade_from_empty_creates_every_table_at_head(database_url):
+    engine = open_database(database_url).kw["bind"]
+    tables = set(inspect(engine).get_table_names())
+    assert set(Base.metadata.tables) <= tables
+    head = ScriptDirectory.from_config(alembic_config()).get_current_head()
+    with engine.connect() as connection:
+        assert connection.execute(text("SELECT version_num FROM alembic_version")).scalar() == head
+    engine.dispose()
+
+
+def test_migrated_schema_matches_the_models(database_url):
+    engine = open_database(database_url).kw["bind"]
+    with engine.connect() as connection:
+        context = MigrationContext.configure(connection, opts={"compare_type": True})
+        assert compare_metadata(context, Base.metadata) == []
+    engine.dispose()
+
+
+def test_opening_again_keeps_the_data(database_url):
+    sessions = open_database(database_url)
+    with sessions.begin() as session:
+        session.execute(text("INSERT INTO leagues (name, config_hash, created_at) "
+                             "VALUES ('kept', 'h', CURRENT_TIMESTAMP)"))
+    sessions.kw["bind"].dispose()
+    again = open_database(database_url)
+    with again() as session:
+        assert session.execute(text("SELECT name FROM leagues")).scalars().all() == ["kept"]
+    again.kw["bind"].dispose()
