@@ -93,14 +93,15 @@ def evaluate(
 
 
 def format_table(results: list[dict], title: str) -> str:
-    header = f"{'L':>5} {'success':>8} {'95% CI':>15} {'capture':>8} {'breach':>7} {'collision':>9} {'timeout':>8}"
+    counts = ["capture", "breach", "collision", "timeout"]
+    if any(row["passed"] for row in results):  # the release protocol's extra ending
+        counts.append("passed")
+    header = f"{'L':>5} {'success':>8} {'95% CI':>15} " + " ".join(f"{c:>9}" for c in counts)
     lines = [title, header, "-" * len(header)]
     for row in results:
         low, high = row["ci95"]
-        lines.append(
-            f"{row['agility']:>5.2f} {row['success_rate']:>8.1%} {f'[{low:.1%}, {high:.1%}]':>15} "
-            f"{row['capture']:>8} {row['breach']:>7} {row['collision']:>9} {row['timeout']:>8}"
-        )
+        lines.append(f"{row['agility']:>5.2f} {row['success_rate']:>8.1%} {f'[{low:.1%}, {high:.1%}]':>15} "
+                     + " ".join(f"{row[c]:>9}" for c in counts))
     return "\n".join(lines)
 
 

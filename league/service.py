@@ -598,7 +598,20 @@ def submit_job(league: LeagueHandle, kind: str, args: list[str]) -> Job:
         process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log,
                                    stderr=subprocess.STDOUT, start_new_session=True)
     with league.sessions.begin() as session:
-        return repository.update_job(session=session, job=session.merge(job), pid=process.pid)
+        job = repository.update_job(session=session, job=session.merge(job), pid=process.pid)
+    threading.Thread(target=_watch_job, args=(league, job.id, process), daemon=True).start()
+    return job
+
+
+def _watch_job(league: LeagueHandle, job_id: str, process: subprocess.Popen) -> None:
+    """Reap the job's process; a process that died without reporting its end marks it failed."""
+    code = process.wait()
+    with league.sessions.begin() as session:
+        job = repository.get_job(session=session, job_id=job_id)
+        if job.status in ("queued", "running"):
+            repository.update_job(session=session, job=job, status="failed",
+                                  message=f"the job's process exited with code {code} before "
+                                  f"finishing; see {JOBS_DIR}/{job_id}.log")
 
 
 def get_job(league: LeagueHandle, job_id: str) -> Job:

@@ -1,0 +1,19 @@
+from fastapi import APIRouter, status
+
+from ... import service
+from ..deps import SettingsDep, TokenRequired
+from ..schemas import EvaluationCreate, JobPublic, job_public
+
+router = APIRouter(tags=["evaluations"])
+
+
+@router.post("/evaluations", response_model=JobPublic, status_code=status.HTTP_202_ACCEPTED,
+             dependencies=[TokenRequired])
+def create_evaluation(body: EvaluationCreate, settings: SettingsDep) -> JobPublic:
+    """Evaluate a member against the pool or an ensemble, as a background job."""
+    league = service.open_league(settings.root, body.league)
+    service.get_member(league, body.member)  # refuse an unknown member now, not in the job
+    if body.against != "pool":
+        service.get_ensemble(league, body.against)
+    job = service.submit_job(league, "evaluate", [body.member, "--against", body.against])
+    return job_public(league.name, job)

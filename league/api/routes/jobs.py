@@ -1,0 +1,36 @@
+from fastapi import APIRouter, status
+
+from ... import service
+from ..deps import LeagueDep, SettingsDep, TokenRequired
+from ..schemas import JobCreate, JobPublic, MatrixJob, ResumeJob, StartJob, job_public
+
+router = APIRouter(tags=["jobs"])
+
+
+@router.post("/jobs", response_model=JobPublic, status_code=status.HTTP_202_ACCEPTED,
+             dependencies=[TokenRequired])
+def create_job(body: JobCreate, settings: SettingsDep) -> JobPublic:
+    """Launch a league job in the background; follow it with `GET /jobs/{id}`."""
+    match body:
+        case StartJob(config=config):
+            league = service.create_league(config.model_copy(update={"root": settings.root}))
+            job = service.submit_job(league, "resume", [])
+        case ResumeJob(league=name):
+            league = service.open_league(settings.root, name)
+            job = service.submit_job(league, "resume", [])
+        case MatrixJob(league=name, episodes=episodes):
+            league = service.open_league(settings.root, name)
+            job = service.submit_job(league, "matrix", ["--fill", *(
+                ["--episodes", str(episodes)] if episodes else [])])
+    return job_public(league.name, job)
+
+
+@router.get("/jobs", response_model=list[JobPublic])
+def list_jobs(league: LeagueDep) -> list[JobPublic]:
+    return [job_public(league.name, job) for job in service.status(league).jobs]
+
+
+@router.get("/jobs/{job_id}", response_model=JobPublic)
+def get_job(job_id: str, settings: SettingsDep) -> JobPublic:
+    league, job = service.find_job(settings.root, job_id)
+    return job_public(league.name, job)

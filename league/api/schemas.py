@@ -1,0 +1,197 @@
+"""Request and response bodies. Responses are `...Public` models, so rows never leak as-is."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from .. import service
+from ..config import NAME_PATTERN, LeagueConfig
+
+Name = Annotated[str, Field(pattern=NAME_PATTERN, examples=["quick"])]
+
+
+class _Request(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class _Public(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+
+class MemberPublic(_Public):
+    id: int
+    name: str
+    side: str
+    kind: str
+    phase: int | None
+    env_steps: int
+    parent_id: int | None
+    config_hash: str | None
+    created_at: datetime
+
+
+class PhasePublic(_Public):
+    index: int
+    side: str
+    status: str
+    env_steps: int
+    target_steps: int
+    started_at: datetime | None
+    finished_at: datetime | None
+
+
+class LeaguePublic(BaseModel):
+    name: str
+    config_hash: str
+    phases: list[PhasePublic]
+    members: dict[str, int]
+    cells_played: int
+    cells_total: int
+
+
+class RatingPublic(BaseModel):
+    member: str
+    role: str
+    mu: float
+    sigma: float
+    ordinal: float = Field(description="Conservative score mu - 3 sigma (the sort key).")
+    updated_at: datetime
+
+
+class NashPublic(BaseModel):
+    value: float = Field(description="Defender success at the equilibrium.")
+    defender_mixture: dict[str, float]
+    attacker_mixture: dict[str, float]
+    defender_scores: dict[str, float]
+    attacker_scores: dict[str, float]
+    left_out: list[str] = Field(description="Members with cells not played yet.")
+
+
+class RatingsPublic(BaseModel):
+    defender: list[RatingPublic]
+    attacker: list[RatingPublic]
+    nash: NashPublic | None
+
+
+class CellPublic(BaseModel):
+    defender: str
+    attacker: str
+    matches: int
+    episodes: int
+    successes: int
+    success_rate: float
+    capture: int
+    breach: int
+    collision: int
+    timeout: int
+    passed: int
+
+
+class MatrixPublic(BaseModel):
+    defenders: list[str]
+    attackers: list[str]
+    cells: list[CellPublic]
+
+
+class JobPublic(BaseModel):
+    id: str
+    league: str
+    kind: str
+    status: str
+    progress: float = Field(description="Fraction done, 0 to 1.")
+    message: str
+    created_at: datetime
+    updated_at: datetime
+
+
+class StartJob(_Request):
+    """Create a league from `config` and run its phases."""
+
+    kind: Literal["start"]
+    config: LeagueConfig
+
+    @field_validator("config", mode="before")
+    @classmethod
+    def _server_chooses_storage(cls, value: Any) -> Any:
+        # Where files and rows go is the server's decision, not the caller's.
+        if isinstance(value, dict):
+            for key in ("root", "database_url"):
+                if key in value:
+                    raise ValueError(f"config.{key} is set by the server and may not be sent")
+        return value
+
+
+class ResumeJob(_Request):
+    """Run what is left of an existing league's phases."""
+
+    kind: Literal["resume"]
+    league: Name
+
+
+class MatrixJob(_Request):
+    """Fill the cross-play matrix (least-played cells first), then re-rate."""
+
+    kind: Literal["matrix"]
+    league: Name | None = None
+    episodes: int | None = Field(None, gt=0, description="Episodes per cell to reach.")
+
+
+JobCreate = Annotated[StartJob | ResumeJob | MatrixJob, Field(discriminator="kind")]
+
+
+class EvaluationCreate(_Request):
+    """Evaluate one member against the pool or a named ensemble (runs as a job)."""
+
+    league: Name | None = None
+    member: Name
+    against: Name = Field("pool", description='"pool" or an ensemble name.')
+
+
+# --- conversions shared by the routes and the CLI's --json output ---------------------------
+
+
+def ratings_public(boards: dict[str, list], view: service.NashView | None) -> RatingsPublic:
+    """`boards` as from `service.ratings`; `view` from `service.nash` (or None)."""
+    rows = {role: [RatingPublic(member=m.name, role=r.role, mu=r.mu, sigma=r.sigma,
+                                ordinal=r.mu - 3 * r.sigma, updated_at=r.updated_at)
+                   for r, m in pairs] for role, pairs in boards.items()}
+    nash = None
+    if view is not None and view.result is not None:
+        result = view.result
+        nash = NashPublic(value=result.value, defender_mixture=result.defender_mixture,
+                          attacker_mixture=result.attacker_mixture,
+                          defender_scores=result.defender_scores,
+                          attacker_scores=result.attacker_scores, left_out=view.left_out)
+    return RatingsPublic(**rows, nash=nash)
+
+
+def matrix_public(current: service.Matrix) -> MatrixPublic:
+    cells = []
+    for defender in current.defenders:
+        for attacker in current.attackers:
+            cell = current.cell(defender, attacker)
+            if cell is not None:
+                cells.append(CellPublic(
+                    defender=defender.name, attacker=attacker.name, matches=cell.matches,
+                    episodes=cell.episodes, successes=cell.successes,
+                    success_rate=cell.counts.success_rate, capture=cell.capture,
+                    breach=cell.breach, collision=cell.collision, timeout=cell.timeout,
+                    passed=cell.passed))
+    return MatrixPublic(defenders=[m.name for m in current.defenders],
+                        attackers=[m.name for m in current.attackers], cells=cells)
+
+
+def league_public(current: service.LeagueStatus) -> LeaguePublic:
+    return LeaguePublic(name=current.name, config_hash=current.config_hash,
+                        phases=[PhasePublic.model_validate(p) for p in current.phases],
+                        members=current.members, cells_played=current.cells_played,
+                        cells_total=current.cells_total)
+
+
+def job_public(league_name: str, job) -> JobPublic:
+    return JobPublic(id=job.id, league=league_name, kind=job.kind, status=job.status,
+                     progress=job.progress, message=job.message, created_at=job.created_at,
+                     updated_at=job.updated_at)
