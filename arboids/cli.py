@@ -12,8 +12,6 @@ from typing import Annotated, Literal
 
 import typer
 
-
-
 app = typer.Typer(help="ARBoids defenders for multi-USV target defense, in an adversarial league.",
                   no_args_is_help=True, pretty_exceptions_enable=False)
 
@@ -23,7 +21,7 @@ def _parse_agilities(text: str) -> list[float]:
     try:
         values = [float(part) for part in text.split(",") if part.strip()]
     except ValueError:
-        raise typer.BadParameter(f"--agility must be comma-separated numbers, got {text!r}")
+        raise typer.BadParameter(f"--agility must be comma-separated numbers, got {text!r}") from None
     if not values or any(v <= 0 for v in values):
         raise typer.BadParameter(f"--agility needs positive numbers, got {text!r}")
     return values
@@ -73,7 +71,7 @@ def evaluate(
         configs = [EnvConfig(n_defenders=defenders, agility=L, protocol=protocol, boids_form=boids_form)
                    for L in agilities]
     except ValidationError as err:
-        raise typer.BadParameter(str(err))
+        raise typer.BadParameter(str(err)) from None
     defend, attack = _controller(defender, "defender"), _controller(attacker, "attacker")
 
     results = []
@@ -113,7 +111,8 @@ def save_success_plot(results: list[dict], path: Path, title: str) -> None:
 
     agility = [r["agility"] for r in results]
     rate = [r["success_rate"] for r in results]
-    err = [[r["success_rate"] - r["ci95"][0] for r in results], [r["ci95"][1] - r["success_rate"] for r in results]]
+    err = [[r["success_rate"] - r["ci95"][0] for r in results],
+           [r["ci95"][1] - r["success_rate"] for r in results]]
     fig, ax = plt.subplots(figsize=(5, 3.5), dpi=110)
     ax.errorbar(agility, rate, yerr=err, marker="o", capsize=3)
     ax.set_xlabel("attacker agility L")
@@ -152,8 +151,9 @@ def episode(
         obs, _, _, _, infos = env.step(actions)
     outcome = infos["attacker_0"]["outcome"]
     out.mkdir(parents=True, exist_ok=True)
+    seconds = (len(env.trajectory) - 1) * 0.2
     png = save_trajectory_plot(env.trajectory, out / "episode.png",
-                               f"{defender} vs {attacker}: {outcome} after {(len(env.trajectory) - 1) * 0.2:.1f} s")
+                               f"{defender} vs {attacker}: {outcome} after {seconds:.1f} s")
     typer.echo(f"{outcome}; trajectory plot: {png}")
     if gif:
         typer.echo(f"animation: {save_animation(env.trajectory, out / 'episode.gif')}")

@@ -13,7 +13,6 @@ import json
 import time
 
 import numpy as np
-
 from arboids.envs import EnvConfig, TargetDefenseEnv, core
 from arboids.envs.observations import A_APF, A_BOIDS
 

@@ -47,7 +47,8 @@ class Trajectory:
 def _draw(ax, trajectory: Trajectory, upto: int, title: str = "") -> None:
     ax.clear()
     ax.add_patch(plt.Circle((0, 0), TARGET_RADIUS, color="tab:green", alpha=0.2, label="target"))
-    xs, ys, psis = np.array(trajectory.x[: upto + 1]), np.array(trajectory.y[: upto + 1]), trajectory.psi[upto]
+    xs, ys = np.array(trajectory.x[: upto + 1]), np.array(trajectory.y[: upto + 1])
+    psis = trajectory.psi[upto]
     n = trajectory.n_defenders
     for boat in range(n + 1):
         colour = ATTACKER_COLOUR if boat == n else DEFENDER_COLOUR

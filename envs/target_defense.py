@@ -107,7 +107,8 @@ class TargetDefenseEnv(ParallelEnv):
 
     def render(self):
         if self.render_mode is None:
-            warnings.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            warnings.warn("render() called with render_mode=None; pass render_mode='rgb_array'",
+                          stacklevel=2)
             return None
         if self.trajectory is None:
             raise RuntimeError("render() before reset()")
@@ -136,7 +137,7 @@ class TargetDefenseEnv(ParallelEnv):
             except (TypeError, ValueError):
                 raise ValueError(f"action for {agent} must be two numbers, got {action!r}") from None
             if value.shape != (2,):
-                raise ValueError(f"action for {agent} must have shape (2,), got shape {value.shape}: {action!r}")
+                raise ValueError(f"action for {agent} must have shape (2,), got {value.shape}: {action!r}")
             array[0, self.agent_name_mapping[agent]] = value
         if not np.isfinite(array).all():
             bad = {a: actions[a] for a in actions if not np.isfinite(np.asarray(actions[a], float)).all()}

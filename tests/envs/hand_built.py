@@ -1,7 +1,6 @@
 """Hand-built simulator states for the tests."""
 
 import numpy as np
-
 from arboids.envs import core
 
 

@@ -6,16 +6,49 @@ evidence that both implement SPEC, not that one was copied from the other.
 """
 
 import numpy as np
-
-from arboids.envs.controllers import (APF_ATTRACTION, APF_GAIN, APF_INFLUENCE, APF_MIN_DISTANCE,
-                                      APF_OBSTACLE_RADIUS, K_ALI, K_ATT, K_COH, K_SEP,
-                                      NEIGHBOUR_RADIUS, SEPARATION_OFFSET, TURN_GAIN)
-from arboids.envs.dynamics import (DT, HALF_BEAM, M_R, M_U, M_V, MASS, N_R, N_RR, SUBSTEPS, TAU_MAX,
-                                   TAU_MIN, X_U, X_UDOT, X_UU, Y_V, Y_VDOT, Y_VV)
+from arboids.envs.controllers import (
+    APF_ATTRACTION,
+    APF_GAIN,
+    APF_INFLUENCE,
+    APF_MIN_DISTANCE,
+    APF_OBSTACLE_RADIUS,
+    K_ALI,
+    K_ATT,
+    K_COH,
+    K_SEP,
+    NEIGHBOUR_RADIUS,
+    SEPARATION_OFFSET,
+    TURN_GAIN,
+)
+from arboids.envs.dynamics import (
+    DT,
+    HALF_BEAM,
+    M_R,
+    M_U,
+    M_V,
+    MASS,
+    N_R,
+    N_RR,
+    SUBSTEPS,
+    TAU_MAX,
+    TAU_MIN,
+    X_U,
+    X_UDOT,
+    X_UU,
+    Y_V,
+    Y_VDOT,
+    Y_VV,
+)
 from arboids.envs.observations import ATTACKER_SENSED, ATTACKER_SENSING_RANGE
 from arboids.envs.outcomes import CAPTURE_RADIUS, COLLISION_DISTANCE, TARGET_RADIUS, Outcome
-from arboids.envs.rewards import (ASSIST_RADIUS, ASSIST_REWARD, ATTACKER_SENSING, BREACH_PENALTY,
-                                  CAPTURE_REWARD, COLLISION_PENALTY)
+from arboids.envs.rewards import (
+    ASSIST_RADIUS,
+    ASSIST_REWARD,
+    ATTACKER_SENSING,
+    BREACH_PENALTY,
+    CAPTURE_REWARD,
+    COLLISION_PENALTY,
+)
 
 _EPS = 1e-9
 _S_AT_DISTANCES = np.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from arboids.envs import controllers as C
 from arboids.envs.dynamics import TAU_MAX, TAU_MIN
 

@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-from reference_sim import reference_step
-
 from arboids.envs import EnvConfig, core
 from arboids.envs.observations import A_APF, A_BOIDS
+from reference_sim import reference_step
 
 
 def rollout(cfg, seed, steps, batch=4, policy="scripted"):

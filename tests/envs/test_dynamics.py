@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from arboids.envs import dynamics as D
 
 

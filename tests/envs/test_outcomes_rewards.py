@@ -2,10 +2,8 @@
 
 import numpy as np
 import pytest
+from arboids.envs import EnvConfig, Outcome, outcomes, rewards
 from hand_built import make_state
-
-from arboids.envs import EnvConfig, Outcome
-from arboids.envs import outcomes, rewards
 
 
 def judge(state, horizon=300, release=False):

@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
+from arboids.envs import EnvConfig
+from arboids.envs.rollout import OutcomeCounts, apf_attacker, boids_defender, play, wilson_interval
 from typer.testing import CliRunner
 
 from arboids.cli import app
-from arboids.envs import EnvConfig
-from arboids.envs.rollout import OutcomeCounts, apf_attacker, boids_defender, play, wilson_interval
 
 
 def test_wilson_interval_known_values():

@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test
-from pettingzoo.test.seed_test import parallel_seed_test
-
 from arboids.envs import EnvConfig, TargetDefenseEnv, core
 from arboids.envs.observations import A_APF, A_BOIDS
 from arboids.envs.target_defense import InvalidConfigError
+from pettingzoo.test import parallel_api_test
+from pettingzoo.test.seed_test import parallel_seed_test
 
 
 def scripted_actions(env, obs):
