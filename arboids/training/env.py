@@ -55,18 +55,19 @@ class DefenseMultiAgentEnv(MultiAgentEnv):
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self.state, obs = core.reset(self.cfg, self.rng, 1)
-        return self._split(obs), {aid: {} for aid in self.possible_agents}
+        return self._split(obs), {aid: {} for aid in self.defenders + [ATTACKER]}
 
     def step(self, action_dict: dict[str, np.ndarray]):
-        actions = np.stack([np.asarray(action_dict[aid], np.float64) for aid in self.possible_agents])
+        boats = self.defenders + [ATTACKER]  # every boat acts, whichever are RLlib agents
+        actions = np.stack([np.asarray(action_dict[aid], np.float64) for aid in boats])
         result = core.step(self.cfg, self.state, actions[None], core.sample_noise(self.cfg, self.rng, 1))
         self.state = result.state
         outcome = OUTCOME_NAMES[int(result.outcome[0])]
         rewards = {aid: float(result.defender_reward[0, i]) for i, aid in enumerate(self.defenders)}
         rewards[ATTACKER] = float(result.attacker_reward[0])
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
-        terminateds = {aid: terminated for aid in self.possible_agents} | {"__all__": terminated}
-        truncateds = {aid: truncated for aid in self.possible_agents} | {"__all__": truncated}
+        terminateds = {aid: terminated for aid in boats} | {"__all__": terminated}
+        truncateds = {aid: truncated for aid in boats} | {"__all__": truncated}
         infos = {aid: {"outcome": outcome, **{k: float(v[0, i]) for k, v in result.reward_parts.items()}}
                  for i, aid in enumerate(self.defenders)}
         infos[ATTACKER] = {"outcome": outcome}

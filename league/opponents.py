@@ -1,0 +1,80 @@
+"""The frozen side of a league phase, played inside the training env.
+
+The learner's env runners never hold the frozen pool as RLlib modules: each env draws the
+opponent of every episode from the pool (`OpponentSampler`) and plays it with the member's
+numpy controller, loaded once from its snapshot (weights_only). This sidesteps two RLlib 2.60
+traps (RLLIB-NOTES): a module added with `add_module` acts with fresh random weights until
+its weights are pushed, and a frozen module kept on the learner still gets optimizer steps
+and target updates. The learner's win rate against each opponent (for PFSP) is tracked from
+these training episodes, by the env that played them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .domain.ensembles import Ensemble
+from .domain.sampling import OpponentSampler, WinRateTracker
+
+
+@dataclass(frozen=True)
+class Opponent:
+    """A frozen pool member: its name, policy kind and snapshot directory (None if scripted)."""
+
+    name: str
+    kind: str
+    path: str | None
+
+
+class FrozenOpponents:
+    """Draws an opponent per episode, plays it, and keeps the learner's win rate against it."""
+
+    def __init__(self, opponents: list[dict], mode: str = "uniform", weighting: str = "hard",
+                 k: float = 2.0, window: int = 100, ensemble: dict[str, float] | None = None,
+                 win_history: dict[str, list[bool]] | None = None):
+        if not opponents:
+            raise ValueError("a league phase needs at least one frozen opponent")
+        self.members = {o["name"]: Opponent(**o) for o in opponents}
+        self.tracker = WinRateTracker(window=window)
+        for name, results in (win_history or {}).items():
+            for won in results[-window:]:
+                self.tracker.record(name, won)
+        if mode == "ensemble":
+            mix = Ensemble.from_weights("training", ensemble or {})
+            unknown = sorted(set(mix.members) - set(self.members))
+            if unknown:
+                raise ValueError(f"ensemble members {unknown} are not in the opponent pool")
+            self.sampler = OpponentSampler("ensemble", ensemble=mix)
+        else:
+            self.sampler = OpponentSampler(mode, list(self.members), tracker=self.tracker,
+                                           weighting=weighting, k=k)
+        self._controllers: dict[str, object] = {}
+
+    def pick(self, rng: np.random.Generator) -> str:
+        return self.sampler.sample(rng)
+
+    def act(self, name: str, obs: np.ndarray) -> np.ndarray:
+        """Executed actions of opponent `name` for a batch of its observations."""
+        if name not in self._controllers:
+            from arboids.policies.snapshot import controller_for
+
+            member = self.members[name]
+            self._controllers[name] = controller_for(member.kind, Path(member.path) if member.path else None)
+        return self._controllers[name](obs)
+
+    def record(self, name: str, learner_won: bool) -> None:
+        self.tracker.record(name, learner_won)
+
+    def win_history(self) -> dict[str, list[bool]]:
+        """The recent results per opponent, to carry over to the next phase of this learner."""
+        return {name: list(self.tracker._results.get(name, ())) for name in self.members}
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        """Per opponent: sampling probability, learner win rate and episodes in the window."""
+        probabilities = self.sampler.probabilities()
+        return {name: {"probability": probabilities.get(name, 0.0),
+                       "win_rate": self.tracker.win_rate(name),
+                       "episodes": self.tracker.episodes(name)} for name in self.members}

@@ -1,0 +1,241 @@
+"""The league manager: run the alternating phases of a league, snapshot learners into the pool.
+
+    run_league(league)            every phase not completed yet, then the matrix and ratings
+    run_exploit(league, name, N)  a fresh attacker trained against one frozen defender
+
+In a phase one side learns with RLlib SAC (`arboids.training.build_config`); the other side is
+frozen and lives inside the env (`opponents.FrozenOpponents`): each episode draws its opponent
+from the frozen side's pool. A learner keeps its own weights, optimiser, alpha and replay
+across phases: its RLlib checkpoint lives in `learners/<side>/`, and `latest.json` there says
+which checkpoint is the newest complete one. Writing order at a snapshot, so that a killed job
+resumes without losing or duplicating anything:
+    1. the learner checkpoint (staged, then renamed into place),
+    2. latest.json (atomic replace),
+    3. the pool member: files staged and moved, then its row (and the phase's completion).
+On resume the newest checkpoint is restored; if step 3 did not happen, it is redone.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from . import service
+from .phase_env import PhaseEnv
+from .service import LeagueHandle
+
+LEARNERS_DIR = "learners"
+POINTER_FILE = "latest.json"
+PROGRESS_FILE = "phases.csv"
+PROBES_DIR = "probes"
+PROGRESS_COLUMNS = ["phase", "side", "phase_steps", "episodes", "defender_success", "capture",
+                    "breach", "collision", "timeout", "passed"]
+
+Progress = Callable[[float, str], None]
+
+
+def learner_kind(league: LeagueHandle, side: str) -> str:
+    return league.config.train_config(1).defender if side == "defender" else "attacker_sac"
+
+
+def frozen_side(side: str) -> str:
+    return "attacker" if side == "defender" else "defender"
+
+
+def opponents_of(league: LeagueHandle, side: str, names: list[str] | None = None) -> list[dict]:
+    """The frozen pool a learner of `side` plays against (all members, or just `names`)."""
+    members = service.pool(league, frozen_side(side))
+    if names is not None:
+        members = [m for m in members if m.name in names]
+    return [{"name": m.name, "kind": m.kind,
+             "path": None if m.path is None else str(league.path_of(m).resolve())} for m in members]
+
+
+def build_phase_algorithm(league: LeagueHandle, side: str, steps: int, opponents: list[dict],
+                          seed_offset: int, win_history: dict | None = None):
+    """RLlib SAC whose only agents are the learner's; the frozen side plays inside the env."""
+    from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+
+    from arboids.policies.kinds import module_spec
+    from arboids.training.algorithm import build_config
+
+    cfg = league.config.train_config(steps)
+    cfg = cfg.model_copy(update={"seed": cfg.seed + seed_offset})
+    kind = learner_kind(league, side)
+    sampling = league.config.sampling
+    ensemble = None
+    if sampling.mode == "ensemble":
+        ensemble = service.get_ensemble(league, sampling.ensemble).mixture()
+    env_config = {**cfg.env.model_dump(mode="json"), "league": {
+        "learner": side, "opponents": opponents, "mode": sampling.mode,
+        "weighting": sampling.weighting, "k": sampling.k, "window": sampling.window,
+        "ensemble": ensemble, "win_history": win_history or {}}}
+    config = build_config(cfg, **{side: kind}, train_side=side)
+    config.environment(PhaseEnv, env_config=env_config)
+    config.multi_agent(policies={side}, policies_to_train=[side])
+    config.rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={
+        side: module_spec(kind, cfg.model.model_dump(), cfg.env.n_defenders)}))
+    return config.build_algo(), cfg
+
+
+@dataclass
+class Pointer:
+    """Where a learner resumes: its newest complete checkpoint and the phase progress in it."""
+
+    checkpoint: str
+    phase: int
+    phase_steps: int
+    snapshot: str
+    win_history: dict
+
+    @classmethod
+    def read(cls, league: LeagueHandle, side: str) -> Pointer | None:
+        path = league.directory / LEARNERS_DIR / side / POINTER_FILE
+        return cls(**json.loads(path.read_text())) if path.is_file() else None
+
+    def write(self, league: LeagueHandle, side: str) -> None:
+        from .storage.files import atomic_write_text
+
+        path = league.directory / LEARNERS_DIR / side / POINTER_FILE
+        atomic_write_text(path, json.dumps(self.__dict__, indent=2))
+
+
+def collect_training_outcomes(algo) -> tuple[dict, dict]:
+    """Outcome counts since the last call and the win history, from every env runner's envs."""
+
+    def read(runner):
+        envs = [env.unwrapped for env in runner.env.envs]
+        return [(env.take_outcome_counts(), env.opponents.win_history()) for env in envs]
+
+    counts: dict[str, int] = {}
+    history: dict[str, list] = {}
+    for per_runner in algo.env_runner_group.foreach_env_runner(read, local_env_runner=True):
+        for env_counts, env_history in per_runner:
+            for key, value in env_counts.items():
+                counts[key] = counts.get(key, 0) + value
+            for name, results in env_history.items():
+                history.setdefault(name, []).extend(results)
+    return counts, history
+
+
+def _append_progress(league: LeagueHandle, row: dict) -> None:
+    path = league.directory / PROGRESS_FILE
+    new = not path.is_file()
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, PROGRESS_COLUMNS)
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+
+
+def _snapshot(league: LeagueHandle, algo, cfg, side: str, phase_index: int, phase_steps: int,
+              history: dict, final: bool) -> str:
+    """Checkpoint the learner, move the pointer, then add the learner to the pool."""
+    learners = league.directory / LEARNERS_DIR / side
+    name = f"{side}-p{phase_index}-{phase_steps}"
+    checkpoint = learners / f"{name}"
+    staging = learners / f".{name}.staging"
+    shutil.rmtree(staging, ignore_errors=True)
+    algo.save_to_path(str(staging.resolve()))
+    shutil.rmtree(checkpoint, ignore_errors=True)
+    staging.rename(checkpoint)
+    previous = Pointer.read(league, side)
+    Pointer(str(checkpoint.resolve()), phase_index, phase_steps, name, history).write(league, side)
+    if previous is not None and previous.checkpoint != str(checkpoint.resolve()):
+        shutil.rmtree(previous.checkpoint, ignore_errors=True)  # only the newest is kept
+    _register(league, algo, cfg, side, phase_index, phase_steps, name, final)
+    return name
+
+
+def _register(league: LeagueHandle, algo, cfg, side: str, phase_index: int, phase_steps: int,
+              name: str, final: bool) -> None:
+    from arboids.policies.snapshot import save_snapshot
+
+    try:
+        service.get_member(league, name)
+        return  # registered before a crash
+    except service.NotFound:
+        pass
+    kind = learner_kind(league, side)
+    parent = service.latest_snapshot(league, side)
+    module = algo.learner_module(side)
+    service.register_snapshot(
+        league, name=name, side=side, kind=kind,
+        write=lambda directory: save_snapshot(module, kind, cfg.model.model_dump(), directory,
+                                              phase=phase_index, env_steps=algo.env_steps),
+        phase=phase_index, env_steps=phase_steps, parent_id=None if parent is None else parent.id,
+        completes_phase=final)
+
+
+def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> None:
+    """Train phase `phase` (a Phase row) to its target, snapshotting on the way."""
+    plan = league.config.phases[phase.index]
+    side = phase.side
+    pointer = Pointer.read(league, side)
+    history = pointer.win_history if pointer else {}
+    algo, cfg = build_phase_algorithm(league, side, plan.env_steps, opponents_of(league, side),
+                                      seed_offset=1000 * phase.index, win_history=history)
+    try:
+        done = 0
+        if pointer is not None:
+            algo.restore_from_path(pointer.checkpoint)
+            if pointer.phase == phase.index:
+                done = pointer.phase_steps
+                _register(league, algo, cfg, side, phase.index, done, pointer.snapshot,
+                          final=done >= plan.env_steps)
+        if done >= plan.env_steps:
+            return
+        start = algo.env_steps - done
+        every = plan.snapshot_every or plan.env_steps
+        next_snapshot = (done // every + 1) * every
+        service.record_phase_progress(league, phase.index, done)
+        bar = tqdm(total=plan.env_steps, initial=done, unit="step", leave=False,
+                   desc=f"phase {phase.index} ({side})")
+        while done < plan.env_steps:
+            algo.train()
+            done = algo.env_steps - start
+            counts, history = collect_training_outcomes(algo)
+            episodes = sum(counts.values())
+            if episodes:
+                wins = counts.get("capture", 0) + counts.get("timeout", 0)
+                _append_progress(league, {"phase": phase.index, "side": side, "phase_steps": done,
+                                          "episodes": episodes, "defender_success": wins / episodes,
+                                          **{k: counts.get(k, 0) for k in PROGRESS_COLUMNS[5:]}})
+                bar.set_postfix(defender_success=f"{wins / episodes:.0%}")
+            bar.update(min(done, plan.env_steps) - bar.n)
+            if progress is not None:
+                progress(min(done / plan.env_steps, 1.0), f"phase {phase.index} ({side}): "
+                         f"{done:,}/{plan.env_steps:,} steps")
+            if done >= next_snapshot or done >= plan.env_steps:
+                _snapshot(league, algo, cfg, side, phase.index, min(done, plan.env_steps), history,
+                          final=done >= plan.env_steps)
+                next_snapshot += every
+            else:
+                service.record_phase_progress(league, phase.index, done)
+        bar.close()
+    finally:
+        algo.stop()
+
+
+def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
+    """Every phase not completed yet (resuming a killed one), then the matrix and the ratings."""
+    service.sweep_orphans(league)
+    total = len(league.config.phases)
+    while (phase := service.next_phase(league)) is not None:
+        def phase_progress(fraction: float, message: str, index=phase.index) -> None:
+            if progress is not None:
+                progress((index + fraction) / (total + 1), message)
+
+        run_phase(league, phase, phase_progress)
+    if progress is not None:
+        progress(total / (total + 1), "cross-play matrix")
+    service.play_matrix(league)
+    service.update_ratings(league)
+    if progress is not None:
+        progress(1.0, "done")
