@@ -58,8 +58,12 @@ def opponents_of(league: LeagueHandle, side: str, names: list[str] | None = None
 
 
 def build_phase_algorithm(league: LeagueHandle, side: str, steps: int, opponents: list[dict],
-                          seed_offset: int, win_history: dict | None = None):
-    """RLlib SAC whose only agents are the learner's; the frozen side plays inside the env."""
+                          seed_offset: int, win_history: dict | None = None,
+                          mode: str | None = None):
+    """RLlib SAC whose only agents are the learner's; the frozen side plays inside the env.
+
+    mode overrides the league's opponent sampling mode (the exploit probe has one opponent).
+    """
     from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 
     from arboids.policies.kinds import module_spec
@@ -69,11 +73,12 @@ def build_phase_algorithm(league: LeagueHandle, side: str, steps: int, opponents
     cfg = cfg.model_copy(update={"seed": cfg.seed + seed_offset})
     kind = learner_kind(league, side)
     sampling = league.config.sampling
+    mode = mode or sampling.mode
     ensemble = None
-    if sampling.mode == "ensemble":
+    if mode == "ensemble":
         ensemble = service.get_ensemble(league, sampling.ensemble).mixture()
     env_config = {**cfg.env.model_dump(mode="json"), "league": {
-        "learner": side, "opponents": opponents, "mode": sampling.mode,
+        "learner": side, "opponents": opponents, "mode": mode,
         "weighting": sampling.weighting, "k": sampling.k, "window": sampling.window,
         "ensemble": ensemble, "win_history": win_history or {}}}
     config = build_config(cfg, **{side: kind}, train_side=side)
@@ -239,3 +244,63 @@ def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     service.update_ratings(league)
     if progress is not None:
         progress(1.0, "done")
+
+
+@dataclass(frozen=True)
+class ExploitReport:
+    """How far a frozen defender's success falls against an attacker trained to beat it."""
+
+    defender: str
+    steps: int
+    probe: str  # where the probe attacker's snapshot was written
+    against_apf: object  # OutcomeCounts
+    against_probe: object
+
+    @property
+    def drop(self) -> float:
+        return self.against_apf.success_rate - self.against_probe.success_rate
+
+    def as_dict(self) -> dict:
+        return {"defender": self.defender, "steps": self.steps, "probe": self.probe,
+                "success_vs_apf": self.against_apf.as_dict(),
+                "success_vs_probe": self.against_probe.as_dict(), "drop": self.drop}
+
+
+def run_exploit(league: LeagueHandle, defender: str, steps: int,
+                progress: Progress | None = None) -> ExploitReport:
+    """Train a fresh attacker SAC for `steps` env steps against frozen `defender`, then compare
+    the defender's success against it and against APF (the league's evaluation settings)."""
+    from arboids.policies.snapshot import save_snapshot
+
+    from .evaluation import CellSpec, evaluate_cells
+
+    member = service.get_member(league, defender)
+    if member.side != "defender":
+        raise service.LeagueError(f"{defender!r} is an attacker; the exploit probe needs a defender")
+    if steps < 1:
+        raise service.LeagueError(f"steps must be >= 1, got {steps}")
+    algo, cfg = build_phase_algorithm(league, "attacker", steps, opponents_of(league, "attacker", [defender]),
+                                      seed_offset=7919, mode="latest")
+    probe = league.directory / PROBES_DIR / f"{defender}-{steps}"
+    try:
+        with tqdm(total=steps, unit="step", leave=False, desc=f"exploit {defender}") as bar:
+            while algo.env_steps < steps:
+                algo.train()
+                bar.update(min(algo.env_steps, steps) - bar.n)
+                if progress is not None:
+                    progress(min(algo.env_steps / steps, 1.0) * 0.9, f"training the probe: "
+                             f"{algo.env_steps:,}/{steps:,} steps")
+        shutil.rmtree(probe, ignore_errors=True)
+        save_snapshot(algo.learner_module("attacker"), "attacker_sac", cfg.model.model_dump(), probe,
+                      probe_of=defender, env_steps=algo.env_steps)
+    finally:
+        algo.stop()
+    path = None if member.path is None else str(league.path_of(member).resolve())
+    cells = [CellSpec(defender, member.kind, path, "apf", "apf", None),
+             CellSpec(defender, member.kind, path, "probe", "attacker_sac", str(probe.resolve()))]
+    evaluation = league.config.evaluation
+    results = {r.attacker_id: r.counts for r in evaluate_cells(
+        cells, evaluation.episodes_per_cell, evaluation.seed, league.config.env)}
+    if progress is not None:
+        progress(1.0, "done")
+    return ExploitReport(defender, steps, str(probe), results["apf"], results["probe"])
