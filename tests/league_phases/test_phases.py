@@ -1,0 +1,120 @@
+"""The league manager on tiny budgets: alternation, snapshots, crash and resume."""
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from tiny_league import tiny_config
+
+from arboids.envs import EnvConfig, core
+from arboids.league import phases, service
+from arboids.policies.snapshot import controller_for
+
+
+def digest(directory: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def two_phase_league(ray_local, tmp_path_factory):
+    """Defender phase, then attacker phase; the state between them is kept for the tests."""
+    root = tmp_path_factory.mktemp("leagues")
+    league = service.create_league(tiny_config(root, "alt", [
+        {"side": "defender", "env_steps": 1000}, {"side": "attacker", "env_steps": 1000}]))
+    first = service.next_phase(league)
+    phases.run_phase(league, first)
+    after_defender = {m.name: digest(league.path_of(m)) for m in service.pool(league) if m.path}
+    pointer = phases.Pointer.read(league, "defender")
+    phases.run_phase(league, service.next_phase(league))
+    return league, after_defender, pointer
+
+
+def test_phases_alternate_and_snapshot_each_side(two_phase_league):
+    league, _, _ = two_phase_league
+    members = {m.name: m for m in service.pool(league)}
+    assert {"boids", "apf", "defender-p0-1000", "attacker-p1-1000"} <= set(members)
+    assert members["defender-p0-1000"].side == "defender" and members["defender-p0-1000"].phase == 0
+    assert members["attacker-p1-1000"].kind == "attacker_sac" and members["attacker-p1-1000"].phase == 1
+    assert service.next_phase(league) is None
+    assert [p.status for p in service.status(league).phases] == ["completed", "completed"]
+
+
+def test_only_the_training_side_changes(two_phase_league):
+    league, after_defender, pointer = two_phase_league
+    # The frozen defender's files and its learner checkpoint are untouched by the attacker phase.
+    for name, files in after_defender.items():
+        assert digest(league.path_of(service.get_member(league, name))) == files
+    assert phases.Pointer.read(league, "defender") == pointer
+    # The attacker learned: its weights moved away from a fresh module's initialisation.
+    from arboids.policies.kinds import module_spec
+
+    trained = torch.load(league.path_of(service.get_member(league, "attacker-p1-1000")) / "module.pt",
+                         weights_only=True)
+    torch.manual_seed(0)
+    fresh = module_spec("attacker_sac", {"hidden": 16}, 2).build().state_dict()
+    shared = [k for k in trained if k in fresh and trained[k].shape == fresh[k].shape and "pi" in k]
+    assert shared and any(not torch.equal(trained[k], fresh[k]) for k in shared)
+
+
+def test_snapshot_reloads_to_identical_actions(two_phase_league):
+    league, _, _ = two_phase_league
+    member = service.get_member(league, "defender-p0-1000")
+    cfg = EnvConfig(n_defenders=2)
+    _, obs = core.reset(cfg, np.random.default_rng(3), 16)
+    first = controller_for(member.kind, league.path_of(member))(obs.defender)
+    again = controller_for(member.kind, league.path_of(member))(obs.defender)
+    np.testing.assert_array_equal(first, again)
+    assert first.shape == (16, 2, 2) and np.abs(first).max() <= 1.0
+    assert not np.allclose(first, obs.defender[..., 12:14])  # not just the Boids action
+
+
+KILLED_JOB = textwrap.dedent("""
+    import sys, ray
+    sys.path.insert(0, {here!r})
+    from tiny_league import tiny_config
+    from arboids.league import phases, service
+    ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
+    league = service.create_league(tiny_config({root!r}, "crash", {phases!r}))
+    phases.run_league(league)
+""")
+
+
+def test_kill_during_a_phase_then_resume_loses_nothing(ray_local, tmp_path):
+    plan = [{"side": "defender", "env_steps": 3000, "snapshot_every": 1000},
+            {"side": "attacker", "env_steps": 1000}]
+    script = KILLED_JOB.format(here=str(Path(__file__).parent), root=str(tmp_path), phases=plan)
+    job = subprocess.Popen([sys.executable, "-c", script], start_new_session=True,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    league = None
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and job.poll() is None:
+            time.sleep(1)
+            if (tmp_path / "crash" / "league.yaml").is_file():
+                league = league or service.open_league(tmp_path, "crash")
+                if any(m.name == "defender-p0-1000" for m in service.pool(league)):
+                    break
+        assert job.poll() is None, "the job ended before it could be killed"
+    finally:
+        os.killpg(job.pid, signal.SIGKILL)  # the job and everything it started
+        job.wait()
+    before = {m.name: (m.id, digest(league.path_of(m))) for m in service.pool(league) if m.path}
+    assert "defender-p0-1000" in before and "defender-p0-3000" not in before
+
+    phases.run_league(service.open_league(tmp_path, "crash"))
+
+    league = service.open_league(tmp_path, "crash")
+    after = {m.name: m for m in service.pool(league)}
+    for name, (row_id, files) in before.items():
+        assert after[name].id == row_id and digest(league.path_of(after[name])) == files
+    assert {"defender-p0-2000", "defender-p0-3000", "attacker-p1-1000"} <= set(after)
+    assert all(p.status == "completed" for p in service.status(league).phases)
+    assert not [p for p in (tmp_path / "crash" / "snapshots").iterdir() if p.name.startswith(".")]
