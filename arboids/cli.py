@@ -12,8 +12,11 @@ from typing import Annotated, Literal
 
 import typer
 
+from arboids.league.cli import app as league_app
+
 app = typer.Typer(help="ARBoids defenders for multi-USV target defense, in an adversarial league.",
                   no_args_is_help=True, pretty_exceptions_enable=False)
+app.add_typer(league_app, name="league")
 
 
 

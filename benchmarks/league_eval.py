@@ -22,7 +22,6 @@ import time
 from pathlib import Path
 
 import ray
-
 from arboids.envs.config import EnvConfig
 from arboids.league.domain.cells import success_matrix
 from arboids.league.domain.ratings import leaderboards, nash_averaging
@@ -36,7 +35,6 @@ def make_members(kind: str, size: int, root: Path) -> tuple[list[Member], list[M
         return ([Member(f"boids-{i}", "boids") for i in range(size)],
                 [Member(f"apf-{i}", "apf") for i in range(size)])
     import torch
-
     from arboids.policies.kinds import module_spec
     from arboids.policies.snapshot import save_snapshot
 

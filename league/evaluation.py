@@ -9,16 +9,15 @@ same cell gives the same counts on any node, in any order, alongside any other c
 from __future__ import annotations
 
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import ray
-from tqdm import tqdm
-
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import (SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, Controller,
-                                  OutcomeCounts, play)
+from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, Controller, OutcomeCounts, play
+from tqdm import tqdm
 
 from .domain.cells import MemberId, least_played_first
 from .domain.seeds import derive_seed
@@ -126,8 +125,8 @@ def evaluate_cells(cells: Sequence[CellSpec], episodes: int, seed: int, env_cfg:
         raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise ValueError(f"seed must be an integer, got {seed!r}")
-    pairs = [(c.defender_id, c.attacker_id) for c in cells]
-    repeated = sorted({p for p in pairs if pairs.count(p) > 1}, key=str)
+    pair_counts = Counter((c.defender_id, c.attacker_id) for c in cells)
+    repeated = sorted((p for p, n in pair_counts.items() if n > 1), key=str)
     if repeated:
         raise ValueError(f"cells repeat (defender, attacker) pairs {repeated}: they would play "
                          f"the same seeded episodes twice")

@@ -272,7 +272,7 @@ def import_snapshot(league: LeagueHandle, source: Path, *, name: str) -> PoolMem
     try:
         kind = read_meta(source)["kind"]
         controller_for(kind, source)
-    except (OSError, ValueError, RuntimeError) as error:
+    except Exception as error:  # a foreign file can fail in any way torch or json allow
         raise LeagueError(f"{source} is not a loadable snapshot: {error}") from error
 
     def copy(directory: Path) -> None:
@@ -437,8 +437,9 @@ def _select(members: list[PoolMember], names: list[str] | None, side: str) -> li
 
 
 def _path_text(league: LeagueHandle, member: PoolMember) -> str | None:
+    # Absolute: a Ray task may run in another working directory (or on another node).
     path = league.path_of(member)
-    return None if path is None else str(path)
+    return None if path is None else str(path.resolve())
 
 
 def update_ratings(league: LeagueHandle) -> dict[str, list[tuple[Rating, PoolMember]]]:
@@ -594,9 +595,15 @@ def submit_job(league: LeagueHandle, kind: str, args: list[str]) -> Job:
     log_path.parent.mkdir(parents=True, exist_ok=True)
     command = [sys.executable, "-m", "arboids.league.cli", kind, *args,
                "--root", str(league.config.root), "--league", league.name, "--job", job.id]
-    with open(log_path, "wb") as log:
-        process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log,
-                                   stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        with open(log_path, "wb") as log:
+            process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log,
+                                       stderr=subprocess.STDOUT, start_new_session=True)
+    except OSError as error:
+        with league.sessions.begin() as session:
+            repository.update_job(session=session, job=session.merge(job), status="failed",
+                                  message=f"could not start: {error}")
+        raise
     with league.sessions.begin() as session:
         job = repository.update_job(session=session, job=session.merge(job), pid=process.pid)
     threading.Thread(target=_watch_job, args=(league, job.id, process), daemon=True).start()
@@ -627,7 +634,10 @@ def find_job(root: Path, job_id: str) -> tuple[LeagueHandle, Job]:
     if not re.fullmatch(JOB_ID_PATTERN, job_id):
         raise NotFound(f"no job {job_id!r}")
     for name in list_leagues(root):
-        league = open_league(root, name)
+        try:
+            league = open_league(root, name)
+        except LeagueError:
+            continue  # a league without rows yet cannot hold the job
         with league.sessions() as session:
             job = repository.get_job(session=session, job_id=job_id)
         if job is not None and job.league_id == league.league_id:

@@ -20,8 +20,11 @@ snapshot's state into a module on the learner and every env runner (for frozen o
 - `updates_per_step` gradient updates per sampled env step (fractions carried over);
 - a random warm-up of `warmup_steps` env steps (uniform stored actions) before learning;
 - the agility curriculum pushed to every env runner's envs whenever its range changes.
-The learner is RLlib's `SACTorchLearner`; the only change (`LeagueSACLearner`) is that scripted
-modules get no optimizers (the torch learner otherwise treats every nn.Module as trainable).
+The learner is RLlib's `SACTorchLearner` with two changes (`LeagueSACLearner`): scripted modules
+get no optimizers (the torch learner treats every nn.Module as trainable), and only trained
+modules get the soft target update after each step (the stock learner updates every module's
+targets, which costs time and nudges a frozen module's targets by float rounding). The target
+update runs every gradient step (SAC's default `target_network_update_freq=0`).
 `get_state` / `set_state` add the counters and the replay buffers, so a checkpoint written
 with `save_to_path` resumes the step count, buffer, weights, optimizers and curriculum.
 """
@@ -33,6 +36,8 @@ from typing import Literal
 
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
+from ray.rllib.core.learner.learner import Learner
+from ray.rllib.core.learner.utils import update_target_network
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
@@ -63,6 +68,16 @@ def agent_to_module(agent_id: str, episode=None, **kwargs) -> str:
 class LeagueSACLearner(SACTorchLearner):
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)
+
+    def after_gradient_based_update(self, *, timesteps) -> None:
+        Learner.after_gradient_based_update(self, timesteps=timesteps)
+        for module_id in self.module.keys():
+            if not self.should_module_be_updated(module_id):
+                continue
+            module = self.module[module_id].unwrapped()
+            for main, target in module.get_target_network_pairs():
+                update_target_network(main_net=main, target_net=target,
+                                      tau=self.config.get_config_for_module(module_id).tau)
 
 
 class LeagueSACConfig(SACConfig):
@@ -188,7 +203,7 @@ def build_config(cfg: TrainConfig, *, defender: str | None = None, attacker: str
                      num_envs_per_env_runner=runners.envs_per_runner,
                      rollout_fragment_length=runners.rollout_fragment_length,
                      batch_mode="truncate_episodes")
-        .learners(num_learners=0)
+        .learners(num_learners=0, learner_class=LeagueSACLearner)
         .multi_agent(policies={"defender", "attacker"}, policy_mapping_fn=agent_to_module,
                      policies_to_train=[train_side])
         .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={
@@ -196,7 +211,6 @@ def build_config(cfg: TrainConfig, *, defender: str | None = None, attacker: str
         .training(actor_lr=sac.actor_lr, critic_lr=sac.critic_lr, alpha_lr=sac.alpha_lr,
                   gamma=sac.gamma, tau=sac.tau, initial_alpha=sac.initial_alpha,
                   target_entropy=sac.target_entropy, twin_q=True, n_step=1,
-                  learner_class=LeagueSACLearner,
                   train_batch_size_per_learner=sac.batch_size,
                   num_steps_sampled_before_learning_starts=sac.warmup_steps,
                   # Unused (training_step replays from FlatReplay); SAC's validation wants one.

@@ -139,7 +139,16 @@ class MatrixJob(_Request):
     episodes: int | None = Field(None, gt=0, description="Episodes per cell to reach.")
 
 
-JobCreate = Annotated[StartJob | ResumeJob | MatrixJob, Field(discriminator="kind")]
+class ExploitJob(_Request):
+    """Exploitability probe: train a fresh attacker against one frozen defender."""
+
+    kind: Literal["exploit"]
+    league: Name | None = None
+    defender: Name
+    steps: int = Field(gt=0, description="Env steps to train the probe attacker.")
+
+
+JobCreate = Annotated[StartJob | ResumeJob | MatrixJob | ExploitJob, Field(discriminator="kind")]
 
 
 class EvaluationCreate(_Request):

@@ -11,7 +11,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-
 MemberId = int | str  # storage uses integer keys, RLlib and the CLI use names
 
 

@@ -95,6 +95,11 @@ class WinRateTracker:
         """Episodes against `opponent_id` inside the window (at most `window`)."""
         return len(self._results.get(opponent_id, ()))
 
+    def history(self, opponent_id: str) -> list[bool]:
+        """The learner's results inside the window, oldest first: replaying them with `record`
+        into a new tracker (e.g. for the learner's next phase) restores this win rate."""
+        return list(self._results.get(opponent_id, ()))
+
 
 class OpponentSampler:
     """Chooses the frozen opponent of each training episode.

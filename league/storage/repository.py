@@ -10,14 +10,23 @@ import uuid
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
+from arboids.envs.rollout import OutcomeCounts
 from sqlalchemy import delete, func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from arboids.envs.rollout import OutcomeCounts
-
-from .models import (OUTCOME_COLUMNS, Ensemble, EnsembleMember, Job, League, Match, Phase,
-                     PoolMember, Rating, utcnow)
+from .models import (
+    OUTCOME_COLUMNS,
+    Ensemble,
+    EnsembleMember,
+    Job,
+    League,
+    Match,
+    Phase,
+    PoolMember,
+    Rating,
+    utcnow,
+)
 
 # --- leagues -----------------------------------------------------------------------------
 

@@ -1,7 +1,6 @@
 """Ensembles, the ensemble report and the overfitting report on constructed counts."""
 
 import pytest
-
 from arboids.envs.rollout import OutcomeCounts, wilson_interval
 from arboids.league.domain.ensembles import Ensemble, ensemble_report, overfitting_report
 

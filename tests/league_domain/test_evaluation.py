@@ -1,12 +1,18 @@
 """Cross-play evaluation as Ray tasks on the session's local Ray instance."""
 
 import pytest
-
 from arboids.envs.config import EnvConfig
 from arboids.envs.rollout import OutcomeCounts, play
 from arboids.league.domain.ratings import leaderboards
-from arboids.league.evaluation import (CellSpec, Member, build_controller, cell_seed,
-                                       cross_play_cells, evaluate_against, evaluate_cells)
+from arboids.league.evaluation import (
+    CellSpec,
+    Member,
+    build_controller,
+    cell_seed,
+    cross_play_cells,
+    evaluate_against,
+    evaluate_cells,
+)
 
 CFG = EnvConfig()
 BOIDS = [Member("boids-a", "boids"), Member("boids-b", "boids")]

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from arboids.league.domain.cells import least_played_first, success_matrix
 from arboids.league.domain.ratings import leaderboards, nash_averaging
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from arboids.league.domain.ensembles import Ensemble
 from arboids.league.domain.sampling import OpponentSampler, WinRateTracker, pfsp_weights
 
@@ -74,6 +73,7 @@ def test_tracker_window_prior_and_episodes():
         tracker.record("a", False)
     assert tracker.episodes("a") == 4  # only the window counts
     assert tracker.win_rate("a") == pytest.approx(1 / 6)
+    assert tracker.history("a") == [False] * 4 and tracker.history("new") == []
     assert WinRateTracker(prior=0.3, prior_episodes=0).win_rate("x") == 0.3
     with pytest.raises(ValueError, match="window"):
         WinRateTracker(window=0)

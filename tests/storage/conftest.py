@@ -12,9 +12,8 @@ import uuid
 
 import psycopg
 import pytest
-from psycopg import sql
-
 from arboids.league import service
+from psycopg import sql
 
 ADMIN_URL = os.environ.get("ARBOIDS_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")
 

@@ -3,11 +3,10 @@
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 from alembic.script import ScriptDirectory
-from sqlalchemy import inspect, text
-
 from arboids.league.storage import open_database
 from arboids.league.storage.db import alembic_config
 from arboids.league.storage.models import Base
+from sqlalchemy import inspect, text
 
 
 def test_upgrade_from_empty_creates_every_table_at_head(database_url):

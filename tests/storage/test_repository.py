@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from sqlalchemy.exc import IntegrityError
-
 from arboids.envs.rollout import OutcomeCounts
 from arboids.league.storage import open_database, repository
+from sqlalchemy.exc import IntegrityError
 
 
 @pytest.fixture

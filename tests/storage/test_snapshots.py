@@ -7,7 +7,6 @@ import sys
 import textwrap
 
 import pytest
-
 from arboids.league import service
 from arboids.league.config import LeagueConfig
 

@@ -2,7 +2,7 @@ from fastapi import APIRouter, status
 
 from ... import service
 from ..deps import LeagueDep, SettingsDep, TokenRequired
-from ..schemas import JobCreate, JobPublic, MatrixJob, ResumeJob, StartJob, job_public
+from ..schemas import ExploitJob, JobCreate, JobPublic, MatrixJob, ResumeJob, StartJob, job_public
 
 router = APIRouter(tags=["jobs"])
 
@@ -22,6 +22,11 @@ def create_job(body: JobCreate, settings: SettingsDep) -> JobPublic:
             league = service.open_league(settings.root, name)
             job = service.submit_job(league, "matrix", ["--fill", *(
                 ["--episodes", str(episodes)] if episodes else [])])
+        case ExploitJob(league=name, defender=defender, steps=steps):
+            league = service.open_league(settings.root, name)
+            if service.get_member(league, defender).side != "defender":
+                raise service.LeagueError(f"{defender!r} is not a defender")
+            job = service.submit_job(league, "exploit", [defender, "--steps", str(steps)])
     return job_public(league.name, job)
 
 

@@ -1,8 +1,9 @@
-from typing import Literal
+from typing import Annotated, Literal
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Path
 
 from ... import service
+from ...config import NAME_PATTERN
 from ..deps import LeagueDep, SettingsDep
 from ..schemas import LeaguePublic, MemberPublic, league_public
 
@@ -14,9 +15,11 @@ def list_leagues(settings: SettingsDep) -> list[str]:
     return service.list_leagues(settings.root)
 
 
-@router.get("/league", response_model=LeaguePublic)
-def league_status(league: LeagueDep) -> LeaguePublic:
-    return league_public(service.status(league))
+@router.get("/leagues/{name}", response_model=LeaguePublic)
+def league_status(name: Annotated[str, Path(pattern=NAME_PATTERN)],
+                  settings: SettingsDep) -> LeaguePublic:
+    """Phases, pool size per side and matrix coverage of one league."""
+    return league_public(service.status(service.open_league(settings.root, name)))
 
 
 @router.get("/pool", response_model=list[MemberPublic])

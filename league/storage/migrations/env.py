@@ -4,9 +4,8 @@ From the command line (`alembic -c <ini>`), `sqlalchemy.url` in the ini names th
 """
 
 from alembic import context
-from sqlalchemy import engine_from_config, pool
-
 from arboids.league.storage.models import Base
+from sqlalchemy import engine_from_config, pool
 
 config = context.config
 target_metadata = Base.metadata

@@ -1,0 +1,352 @@
+"""`arboids league ...`: the league from the command line (the same service as the HTTP API).
+
+Every command takes `--root` (default `$ARBOIDS_LEAGUE_ROOT` or ./leagues) and `--league`
+(may be left out when the root holds one league). Long commands show a progress bar and,
+when launched by the API (`--job ID`), write their progress into that job's row.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from pydantic import ValidationError
+
+from . import service
+from .config import load_league_config
+
+app = typer.Typer(help="Adversarial league: pool, cross-play matrix, ratings, ensembles.",
+                  no_args_is_help=True)
+ensemble_app = typer.Typer(help="Named attacker ensembles (mixing weights).",
+                           no_args_is_help=True)
+app.add_typer(ensemble_app, name="ensemble")
+
+RootOption = Annotated[Path, typer.Option(
+    "--root", envvar="ARBOIDS_LEAGUE_ROOT", help="Folder holding one directory per league.")]
+LeagueOption = Annotated[str | None, typer.Option(
+    "--league", "-l", envvar="ARBOIDS_LEAGUE", help="League name (optional if only one).")]
+JobOption = Annotated[str | None, typer.Option(
+    "--job", hidden=True, help="Report progress into this job (set by the API).")]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")]
+DEFAULT_ROOT = Path("leagues")
+
+
+def _friendly(command):
+    """Turn the service's refusals and config errors into a one-line message and exit code 2."""
+
+    @functools.wraps(command)
+    def run(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except (service.LeagueError, ValidationError, FileNotFoundError) as error:
+            typer.secho(f"error: {error}", err=True, fg=typer.colors.RED)
+            raise typer.Exit(2) from None
+
+    return run
+
+
+@contextmanager
+def _bar(report: service.Progress, label: str) -> Iterator[service.Progress]:
+    """A progress reporter that draws a terminal bar and forwards to the job's row."""
+    from tqdm import tqdm
+
+    with tqdm(total=100, desc=label, bar_format="{l_bar}{bar}| {postfix}") as bar:
+
+        def progress(fraction: float, message: str) -> None:
+            bar.n = round(100 * fraction)
+            bar.set_postfix_str(message)
+            report(fraction, message)
+
+        yield progress
+        bar.n = 100
+        bar.refresh()
+
+
+def _rate(value: float) -> str:
+    return "   -" if math.isnan(value) else f"{value:4.0%}"
+
+
+@app.command()
+@_friendly
+def init(config: Annotated[Path, typer.Argument(help="League YAML config.")]) -> None:
+    """Create a league (directory, database, scripted pool) from CONFIG without training."""
+    league = service.create_league(load_league_config(config))
+    typer.echo(f"league {league.name!r} ready in {league.directory}")
+
+
+@app.command()
+@_friendly
+def start(config: Annotated[Path, typer.Argument(help="League YAML config.")],
+          job: JobOption = None) -> None:
+    """Create the league from CONFIG and run its phases, then the matrix and the ratings.
+
+    Starting a league that exists with the same config resumes it.
+    """
+    _run_league(service.create_league(load_league_config(config)), job)
+
+
+@app.command()
+@_friendly
+def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+           job: JobOption = None) -> None:
+    """Continue a league from its last snapshot (a killed job loses no completed work)."""
+    _run_league(service.open_league(root, league), job)
+
+
+def _run_league(handle: service.LeagueHandle, job: str | None) -> None:
+    from .phases import run_league
+
+    with service.running_job(handle, job) as report:
+        run_league(handle, report)
+    typer.echo(f"league {handle.name!r}: every phase completed; see `league ratings`")
+
+
+@app.command()
+@_friendly
+def status(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+           as_json: JsonOption = False) -> None:
+    """Phases, pool size, matrix coverage and recent jobs."""
+    handle = service.open_league(root, league)
+    current = service.status(handle)
+    if as_json:
+        from .api.schemas import league_public
+        typer.echo(league_public(current).model_dump_json(indent=2))
+        return
+    typer.echo(f"league {current.name} ({current.directory}), config {current.config_hash}")
+    for phase in current.phases:
+        typer.echo(f"  phase {phase.index}: {phase.side:8s} {phase.status:9s} "
+                   f"{phase.env_steps:>9,}/{phase.target_steps:,} steps")
+    typer.echo(f"  pool: {current.members['defender']} defenders, "
+               f"{current.members['attacker']} attackers; matrix "
+               f"{current.cells_played}/{current.cells_total} cells played")
+    for job in current.jobs[:5]:
+        typer.echo(f"  job {job.id} {job.kind:8s} {job.status:9s} {job.progress:4.0%} "
+                   f"{job.message}")
+
+
+@app.command()
+@_friendly
+def pool(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+         side: Annotated[str | None, typer.Option(help="defender or attacker.")] = None,
+         as_json: JsonOption = False) -> None:
+    """The frozen pool: scripted members, snapshots and imports."""
+    members = service.pool(service.open_league(root, league), side)
+    if as_json:
+        from .api.schemas import MemberPublic
+        typer.echo(json.dumps([MemberPublic.model_validate(m).model_dump(mode="json")
+                               for m in members], indent=2))
+        return
+    for m in members:
+        origin = f"phase {m.phase}" if m.phase is not None else ("scripted" if m.path is None
+                                                                  else "imported")
+        typer.echo(f"{m.id:4d}  {m.name:24s} {m.side:8s} {m.kind:12s} {origin:10s} "
+                   f"{m.env_steps:>10,} steps")
+
+
+@app.command()
+@_friendly
+def ratings(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+            nash: Annotated[bool, typer.Option(help="Add Nash averaging of the matrix.")] = False,
+            as_json: JsonOption = False) -> None:
+    """Leaderboards per role (OpenSkill mu, sigma; sorted by mu - 3 sigma)."""
+    from .api.schemas import ratings_public
+
+    handle = service.open_league(root, league)
+    public = ratings_public(service.ratings(handle), service.nash(handle) if nash else None)
+    if as_json:
+        typer.echo(public.model_dump_json(indent=2))
+        return
+    for role, rows in (("defender", public.defender), ("attacker", public.attacker)):
+        typer.echo(f"{role}s")
+        for rank, row in enumerate(rows, 1):
+            typer.echo(f"  {rank:3d}. {row.member:24s} mu {row.mu:6.2f} ± {row.sigma:5.2f}  "
+                       f"(mu-3σ {row.ordinal:6.2f})")
+    if public.nash is not None:
+        typer.echo(f"Nash value (defender success at equilibrium): {public.nash.value:.1%}")
+        for role, scores in (("defender", public.nash.defender_scores),
+                             ("attacker", public.nash.attacker_scores)):
+            ranked = sorted(scores.items(), key=lambda item: -item[1])
+            typer.echo(f"  {role}s: " + ", ".join(f"{n} {s:.0%}" for n, s in ranked))
+
+
+@app.command()
+@_friendly
+def matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+           fill: Annotated[bool, typer.Option(
+               help="Play the missing rounds first (least-played cells first), then re-rate.")]
+           = False,
+           episodes: Annotated[int | None, typer.Option(
+               min=1, help="Episodes per cell to reach with --fill.")] = None,
+           plot: Annotated[Path | None, typer.Option(help="Write a heatmap PNG here.")] = None,
+           as_json: JsonOption = False, job: JobOption = None) -> None:
+    """The cross-play matrix: defender success rate for each defender x attacker cell."""
+    handle = service.open_league(root, league)
+    with service.running_job(handle, job) as report:
+        if fill:
+            with _bar(report, "cross-play") as progress:
+                played = service.play_matrix(handle, episodes=episodes, progress=progress)
+            service.update_ratings(handle)
+            typer.echo(f"played {played} rounds; ratings updated", err=True)
+        current = service.matrix(handle)
+    if plot is not None:
+        _plot_matrix(current, plot)
+        typer.echo(f"heatmap written to {plot}", err=True)
+    if as_json:
+        from .api.schemas import matrix_public
+        typer.echo(matrix_public(current).model_dump_json(indent=2))
+        return
+    width = max([len(a.name) for a in current.attackers] + [6])
+    typer.echo(" " * 24 + " ".join(f"{a.name:>{width}s}" for a in current.attackers))
+    for d in current.defenders:
+        cells = [current.cell(d, a) for a in current.attackers]
+        typer.echo(f"{d.name:24s}" + " ".join(
+            f"{_rate(c.counts.success_rate if c else math.nan):>{width}s}" for c in cells))
+
+
+def _plot_matrix(current: service.Matrix, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    values = np.array([[c.counts.success_rate if (c := current.cell(d, a)) else np.nan
+                        for a in current.attackers] for d in current.defenders], dtype=float)
+    figure, axes = plt.subplots(figsize=(max(5.0, 2.5 + 0.7 * len(current.attackers)),
+                                         max(3.5, 1.5 + 0.45 * len(current.defenders))))
+    image = axes.imshow(values, vmin=0, vmax=1, cmap="viridis")
+    for (row, column), value in np.ndenumerate(values):
+        if not np.isnan(value):
+            axes.text(column, row, f"{value:.0%}", ha="center", va="center",
+                      color="black" if value > 0.5 else "white", fontsize=8)
+    axes.set_xticks(range(len(current.attackers)), [a.name for a in current.attackers],
+                    rotation=60, ha="right")
+    axes.set_yticks(range(len(current.defenders)), [d.name for d in current.defenders])
+    axes.set_xlabel("attacker")
+    axes.set_ylabel("defender")
+    figure.colorbar(image, ax=axes, label="defender success rate")
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+@app.command()
+@_friendly
+def evaluate(member: Annotated[str, typer.Argument(help="Pool member name.")],
+             against: Annotated[str, typer.Option(
+                 help='"pool" or an ensemble name.')] = "pool",
+             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+             as_json: JsonOption = False, job: JobOption = None) -> None:
+    """MEMBER against the pool or an ensemble: per opponent, mixture, worst, overfitting."""
+    handle = service.open_league(root, league)
+    with service.running_job(handle, job) as report:
+        with _bar(report, f"evaluate {member}") as progress:
+            result = service.evaluate(handle, member, against, progress)
+        service.update_ratings(handle)  # its matches are evaluation matches like any other
+    if as_json:
+        typer.echo(json.dumps(_evaluation_json(result), indent=2))
+        return
+    view = "defender success" if result.side == "defender" else "attacker success"
+    typer.echo(f"{result.member} ({result.side}) against {result.against}: {view}")
+    for name, cell in result.opponents.items():
+        rate = cell.counts.success_rate
+        rate = rate if result.side == "defender" else 1 - rate
+        typer.echo(f"  {name:24s} {rate:6.1%}  of {cell.episodes} episodes")
+    if result.ensemble is not None:
+        mix = result.ensemble
+        typer.echo(f"  mixture {mix.mixture_success:.1%} "
+                   f"[{mix.mixture_ci95[0]:.1%}, {mix.mixture_ci95[1]:.1%}], worst "
+                   f"{mix.worst_member.member_id} {mix.worst_member.success_rate:.1%}")
+    if result.overfitting is not None:
+        over = result.overfitting
+        held = (f"{over.held_out.success_rate:.1%}" if over.held_out else "none held out")
+        typer.echo(f"  overfitting: trained-against {over.trained.success_rate:.1%}, APF "
+                   f"{over.apf.success_rate:.1%}, held-out {held}")
+
+
+def _evaluation_json(result: service.Evaluation) -> dict:
+    from dataclasses import asdict
+
+    return {
+        "member": result.member, "side": result.side, "against": result.against,
+        "opponents": {name: {"episodes": c.episodes, "defender_successes": c.successes,
+                             **c.counts.as_dict()} for name, c in result.opponents.items()},
+        "ensemble": asdict(result.ensemble) if result.ensemble else None,
+        "overfitting": asdict(result.overfitting) if result.overfitting else None,
+    }
+
+
+@app.command()
+@_friendly
+def exploit(defender: Annotated[str, typer.Argument(help="Defender pool member to probe.")],
+            steps: Annotated[int, typer.Option(min=1, help="Env steps to train the probe.")],
+            root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+            as_json: JsonOption = False, job: JobOption = None) -> None:
+    """Exploitability probe: train a fresh attacker against DEFENDER, compare with APF."""
+    from .phases import run_exploit
+
+    handle = service.open_league(root, league)
+    with service.running_job(handle, job) as report:
+        result = run_exploit(handle, defender, steps, report)
+    if as_json:
+        typer.echo(json.dumps(result.as_dict(), indent=2))
+        return
+    typer.echo(f"{defender}: success vs APF {result.against_apf.success_rate:.1%}, vs a probe "
+               f"trained {steps:,} steps {result.against_probe.success_rate:.1%} "
+               f"(drop {result.drop:+.1%}); probe at {result.probe}")
+
+
+@app.command("import")
+@_friendly
+def import_(source: Annotated[Path, typer.Argument(help="Snapshot directory to import.")],
+            name: Annotated[str, typer.Option(help="Pool member name for it.")],
+            root: RootOption = DEFAULT_ROOT, league: LeagueOption = None) -> None:
+    """Add a user's snapshot to the pool (copied into the league, checked to load)."""
+    member = service.import_snapshot(service.open_league(root, league), source, name=name)
+    typer.echo(f"imported {member.name} ({member.side}, {member.kind})")
+
+
+@ensemble_app.command("create")
+@_friendly
+def ensemble_create(
+    name: Annotated[str, typer.Argument(help="Ensemble name.")],
+    members: Annotated[list[str], typer.Argument(help="Attackers as NAME=WEIGHT (or NAME: 1).")],
+    root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+) -> None:
+    """Store a named mixture of attacker pool members, e.g. `apf=0.5 a-p1-s3000=0.5`."""
+    weights = {}
+    for item in members:
+        member, _, weight = item.partition("=")
+        try:
+            weights[member] = float(weight) if weight else 1.0
+        except ValueError:
+            raise service.LeagueError(f"bad weight in {item!r}: use NAME=WEIGHT") from None
+    mix = service.create_ensemble(service.open_league(root, league), name, weights)
+    typer.echo(f"ensemble {mix.name}: " + ", ".join(f"{m} {w:.3f}"
+                                                    for m, w in mix.mixture().items()))
+
+
+@ensemble_app.command("show")
+@_friendly
+def ensemble_show(name: Annotated[str | None, typer.Argument(help="Ensemble (all if left out).")]
+                  = None, root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+                  as_json: JsonOption = False) -> None:
+    """An ensemble's members and normalised weights."""
+    handle = service.open_league(root, league)
+    names = [name] if name is not None else service.list_ensembles(handle)
+    mixes = {n: service.get_ensemble(handle, n).mixture() for n in names}
+    if as_json:
+        typer.echo(json.dumps(mixes, indent=2))
+        return
+    for ensemble_name, mixture in mixes.items():
+        typer.echo(f"{ensemble_name}: " + ", ".join(f"{m} {w:.3f}" for m, w in mixture.items()))
+
+
+if __name__ == "__main__":  # `python -m arboids.league.cli`: how the API launches jobs
+    app()

@@ -1,0 +1,35 @@
+"""A league on SQLite under a temporary root, and a TestClient for the API serving it."""
+
+from __future__ import annotations
+
+import pytest
+from arboids.league import service
+from arboids.league.api import Settings, create_app
+from arboids.league.config import LeagueConfig
+from fastapi.testclient import TestClient
+
+TOKEN = "test-token-0123456789abcdef"
+
+
+@pytest.fixture
+def root(tmp_path):
+    return tmp_path / "leagues"
+
+
+@pytest.fixture
+def league(root):
+    config = LeagueConfig(name="alpha", root=root, phases=[{"side": "defender", "env_steps": 10}],
+                          evaluation={"episodes_per_cell": 4, "batch": 4})
+    yield service.create_league(config)
+    service.close_databases()
+
+
+@pytest.fixture
+def client(root, league):
+    with TestClient(create_app(Settings(root=root, token=TOKEN))) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def auth() -> dict[str, str]:
+    return {"Authorization": f"Bearer {TOKEN}"}

@@ -1,0 +1,83 @@
+"""`arboids league ...` through typer's CliRunner (no Ray: commands that play are API-tested)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+from arboids.league import service
+from arboids.league.cli import app
+from typer.testing import CliRunner
+
+runner = CliRunner()
+
+
+@pytest.fixture
+def root(tmp_path):
+    config = {"name": "alpha", "root": str(tmp_path / "leagues"),
+              "phases": [{"side": "defender", "env_steps": 10}]}
+    path = tmp_path / "alpha.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = runner.invoke(app, ["init", str(path)])
+    assert result.exit_code == 0, result.output
+    yield tmp_path / "leagues"
+    service.close_databases()
+
+
+def _run(root, *args):
+    return runner.invoke(app, [*args, "--root", str(root)])
+
+
+def test_a_new_league_shows_its_pool_and_phases(root):
+    pool = json.loads(_run(root, "pool", "--json").output)
+    assert [(m["name"], m["side"]) for m in pool] == [("boids", "defender"), ("apf", "attacker")]
+    status = json.loads(_run(root, "status", "--json").output)
+    assert [(p["side"], p["status"]) for p in status["phases"]] == [("defender", "pending")]
+    assert (status["cells_played"], status["cells_total"]) == (0, 1)
+
+
+def test_ensembles_are_created_and_shown_with_normalised_weights(root):
+    created = _run(root, "ensemble", "create", "mix", "apf=3")
+    assert created.exit_code == 0, created.output
+    shown = _run(root, "ensemble", "show", "mix", "--json")
+    assert json.loads(shown.output) == {"mix": {"apf": 1.0}}
+
+
+@pytest.mark.parametrize("args, message", [
+    (["ensemble", "create", "mix", "boids=1"], "must be attackers"),
+    (["ensemble", "create", "mix", "apf=heavy"], "bad weight"),
+    (["ensemble", "create", "mix", "apf=0"], "must be > 0"),
+    (["ensemble", "show", "nothing"], "no ensemble 'nothing'"),
+    (["pool", "--league", "../other"], "invalid league name"),
+    (["evaluate", "ghost"], "no member 'ghost'"),
+])
+def test_refusals_exit_2_with_a_message(root, args, message):
+    result = _run(root, *args)
+    assert result.exit_code == 2
+    assert message in result.output
+
+
+def test_an_unloadable_snapshot_is_not_imported(root, tmp_path):
+    bogus = tmp_path / "bogus"
+    bogus.mkdir()
+    (bogus / "meta.json").write_text('{"kind": "attacker_sac", "model_config": {}}')
+    (bogus / "module.pt").write_bytes(b"not a torch file")
+    result = _run(root, "import", str(bogus), "--name", "bogus")
+    assert result.exit_code == 2 and "not a loadable snapshot" in result.output
+    assert "bogus" not in [m["name"] for m in json.loads(_run(root, "pool", "--json").output)]
+
+
+def test_a_saved_snapshot_is_imported_as_an_attacker(root, tmp_path):
+    from arboids.policies.kinds import module_spec
+    from arboids.policies.snapshot import save_snapshot
+
+    config = {"hidden": 16}
+    module = module_spec("attacker_sac", config, inference_only=True).build()
+    source = save_snapshot(module, "attacker_sac", config, tmp_path / "mine")
+    result = _run(root, "import", str(source), "--name", "mine")
+    assert result.exit_code == 0, result.output
+    [member] = [m for m in json.loads(_run(root, "pool", "--json").output) if m["name"] == "mine"]
+    assert (member["side"], member["kind"], member["phase"]) == ("attacker", "attacker_sac", None)
+    copied = root / "alpha" / "snapshots" / "mine"
+    assert sorted(p.name for p in copied.iterdir()) == ["meta.json", "module.pt"]

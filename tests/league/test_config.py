@@ -1,0 +1,75 @@
+"""League configs: the shipped ones load; unknown keys and bad values name the field."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from arboids.league.config import LeagueConfig, load_league_config
+from pydantic import ValidationError
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+BASE = {"name": "alpha", "phases": [{"side": "defender", "env_steps": 100}]}
+
+
+def _error_locations(data: dict) -> list[str]:
+    with pytest.raises(ValidationError) as caught:
+        LeagueConfig.model_validate(data)
+    return [".".join(map(str, e["loc"])) for e in caught.value.errors()]
+
+
+def test_the_paper_league_has_five_alternating_phases_of_2_5m_steps():
+    config = load_league_config(CONFIGS / "league-paper.yaml")
+    assert [p.side for p in config.phases] == ["defender", "attacker"] * 2 + ["defender"]
+    assert config.total_env_steps == 2_500_000
+
+
+def test_the_quick_league_is_small_and_its_training_section_validates():
+    config = load_league_config(CONFIGS / "league-quick.yaml")
+    assert config.total_env_steps <= 20_000
+    assert config.train_config(config.phases[0].env_steps).total_steps == 3000
+
+
+@pytest.mark.parametrize("change, location", [
+    ({"colour": "red"}, "colour"),
+    ({"phases": [{"side": "referee", "env_steps": 1}]}, "phases.0.side"),
+    ({"phases": [{"side": "defender", "env_steps": 0}]}, "phases.0.env_steps"),
+    ({"phases": [{"side": "defender", "env_steps": 10, "snapshot_every": 20}]}, "phases.0"),
+    ({"phases": [{"side": "defender", "env_steps": 10, "steps": 5}]}, "phases.0.steps"),
+    ({"phases": []}, "phases"),
+    ({"name": "../escape"}, "name"),
+    ({"name": "Upper"}, "name"),
+    ({"env": {"n_defenders": 0}}, "env.n_defenders"),
+    ({"sampling": {"mode": "best"}}, "sampling.mode"),
+    ({"sampling": {"mode": "ensemble"}}, "sampling"),
+    ({"sampling": {"weighting": "soft"}}, "sampling.weighting"),
+    ({"evaluation": {"episodes_per_cell": -1}}, "evaluation.episodes_per_cell"),
+])
+def test_a_bad_key_or_value_names_its_field(change, location):
+    assert location in _error_locations({**BASE, **change})
+
+
+def test_training_errors_name_the_training_field():
+    with pytest.raises(ValidationError, match=r"training\.sac\.batch_size"):
+        LeagueConfig.model_validate({**BASE, "training": {"sac": {"batch_size": 0}}})
+    with pytest.raises(ValidationError, match=r"training\.sac\.nonsense"):
+        LeagueConfig.model_validate({**BASE, "training": {"sac": {"nonsense": 1}}})
+    with pytest.raises(ValidationError, match=r"training\.env is set by the league"):
+        LeagueConfig.model_validate({**BASE, "training": {"env": {}}})
+
+
+def test_defaults_put_the_database_in_the_league_directory(tmp_path):
+    config = LeagueConfig.model_validate({**BASE, "root": str(tmp_path)})
+    assert config.resolved_database_url == f"sqlite:///{tmp_path / 'alpha' / 'league.db'}"
+    moved = config.model_copy(update={"root": tmp_path / "elsewhere"})
+    assert moved.config_hash() == config.config_hash()  # where it lives is not what it is
+    changed = LeagueConfig.model_validate({**BASE, "evaluation": {"seed": 7}})
+    assert changed.config_hash() != config.config_hash()
+
+
+def test_a_file_that_is_not_a_mapping_is_refused(tmp_path):
+    path = tmp_path / "league.yaml"
+    path.write_text(yaml.safe_dump(["not", "a", "mapping"]))
+    with pytest.raises(ValueError, match="mapping"):
+        load_league_config(path)

@@ -1,0 +1,134 @@
+"""The RLModules: any team size, the ARBoids blend, theta learning through the critic."""
+
+import numpy as np
+import pytest
+import torch
+from ray.rllib.core.columns import Columns
+
+from arboids.envs import core
+from arboids.envs.config import EnvConfig
+from arboids.envs.observations import A_APF, A_BOIDS
+from arboids.policies.kinds import MODULES, SIDES, module_spec
+
+MODEL = {"hidden": 32}
+
+
+def observations(kind: str, n: int, batch: int = 5) -> torch.Tensor:
+    _, obs = core.reset(EnvConfig(n_defenders=n), np.random.default_rng(n), batch)
+    rows = obs.defender.reshape(-1, obs.defender.shape[-1]) if SIDES[kind] == "defender" else obs.attacker
+    return torch.from_numpy(rows)
+
+
+@pytest.mark.parametrize("kind", sorted(MODULES))
+def test_one_set_of_weights_acts_for_any_team_size(kind):
+    module = module_spec(kind, MODEL, n_defenders=3).build()
+    for n in (1, 3, 6):
+        obs = observations(kind, n)
+        for forward in (module.forward_inference, module.forward_exploration):
+            out = forward({Columns.OBS: obs})
+            executed = out[Columns.ACTIONS_FOR_ENV]
+            assert executed.shape == (obs.shape[0], 2)
+            assert torch.isfinite(executed).all() and executed.abs().max() <= 1.0
+            assert out[Columns.ACTIONS].shape == (obs.shape[0], module.stored_action_space.shape[0])
+
+
+def test_arboids_executes_the_theta_blend_and_stores_a_drl_theta():
+    module = module_spec("arboids", MODEL).build()
+    obs = observations("arboids", 3)
+    for forward in (module.forward_inference, module.forward_exploration):
+        out = forward({Columns.OBS: obs})
+        a_drl, theta = out[Columns.ACTIONS][:, :2], out[Columns.ACTIONS][:, 2:]
+        assert ((0 <= theta) & (theta <= 1)).all()
+        blend = theta * a_drl + (1 - theta) * obs[:, A_BOIDS]
+        torch.testing.assert_close(out[Columns.ACTIONS_FOR_ENV], blend)
+
+
+def test_residual_executes_clipped_sum():
+    module = module_spec("rp", MODEL).build()
+    obs = observations("rp", 3)
+    out = module.forward_inference({Columns.OBS: obs})
+    expected = (out[Columns.ACTIONS] + obs[:, A_BOIDS]).clamp(-1, 1)
+    torch.testing.assert_close(out[Columns.ACTIONS_FOR_ENV], expected)
+
+
+def test_inference_is_deterministic_and_exploration_is_not():
+    module = module_spec("arboids", MODEL).build()
+    obs = observations("arboids", 3)
+    first = module.forward_inference({Columns.OBS: obs})[Columns.ACTIONS]
+    torch.testing.assert_close(first, module.forward_inference({Columns.OBS: obs})[Columns.ACTIONS])
+    explored = module.forward_exploration({Columns.OBS: obs})[Columns.ACTIONS]
+    assert not torch.allclose(first, explored)
+
+
+def test_uniform_exploration_covers_the_stored_space():
+    module = module_spec("arboids", MODEL).build()
+    module.uniform_exploration = True
+    obs = observations("arboids", 3, batch=400)
+    stored = module.forward_exploration({Columns.OBS: obs})[Columns.ACTIONS]
+    assert stored[:, :2].min() < -0.9 and stored[:, :2].max() > 0.9
+    assert stored[:, 2].min() >= 0 and stored[:, 2].min() < 0.1 and stored[:, 2].max() > 0.9
+
+
+def test_vanilla_sac_ignores_s_boids():
+    module = module_spec("sac", MODEL).build()
+    obs = observations("sac", 3)
+    changed = obs.clone()
+    changed[:, 6:14] += 7.0
+    torch.testing.assert_close(module.forward_inference({Columns.OBS: obs})[Columns.ACTIONS],
+                               module.forward_inference({Columns.OBS: changed})[Columns.ACTIONS])
+
+
+def test_scripted_modules_read_their_action():
+    obs = observations("boids", 3)
+    out = module_spec("boids").build().forward_inference({Columns.OBS: obs})
+    torch.testing.assert_close(out[Columns.ACTIONS_FOR_ENV], obs[:, A_BOIDS])
+    att = observations("apf", 3)
+    out = module_spec("apf").build().forward_inference({Columns.OBS: att})
+    torch.testing.assert_close(out[Columns.ACTIONS_FOR_ENV], att[:, A_APF])
+    with pytest.raises(NotImplementedError):
+        module_spec("apf").build().forward_train({Columns.OBS: att})
+
+
+@pytest.mark.parametrize("better", ["a_drl", "a_boids"])
+def test_theta_learns_through_the_critic_toward_the_better_action(better):
+    """Constructed critic: Q = -|executed - a_good|^2 with a_good either a_DRL or a_Boids.
+    The actor loss of `_forward_train` must move theta toward 1, resp. 0."""
+    torch.manual_seed(0)
+    module = module_spec("arboids", MODEL).build()
+    module.make_target_networks()
+    obs = observations("arboids", 3, batch=20)
+    a_boids = obs[:, A_BOIDS]
+    a_drl_fixed = -a_boids.clamp(-0.8, 0.8)  # a_DRL differs from a_Boids
+
+    def constructed_q(batch):
+        stored = batch[Columns.ACTIONS]
+        a_drl, theta = stored[:, :2], stored[:, 2:]
+        executed = theta * a_drl_fixed + (1 - theta) * a_boids  # a_DRL pinned: only theta matters
+        good = a_drl_fixed if better == "a_drl" else a_boids
+        return -((executed - good) ** 2).sum(-1)
+
+    module.compute_q_values = constructed_q
+    adapter = list(module.pi.adapter_out.parameters()) + list(module.pi.adapter_in.parameters())
+    optimizer = torch.optim.Adam(adapter, lr=1e-2)
+
+    def mean_theta():
+        with torch.no_grad():
+            return module.forward_inference({Columns.OBS: obs})[Columns.ACTIONS][:, 2].mean().item()
+
+    start = mean_theta()
+    batch = {Columns.OBS: obs, Columns.NEXT_OBS: obs,
+             Columns.ACTIONS: torch.zeros(obs.shape[0], 3)}
+    for step in range(60):
+        out = module.forward_train(batch)
+        actor_loss = (0.1 * out["logp_resampled"] - out["q_curr"]).mean()
+        optimizer.zero_grad()
+        actor_loss.backward()
+        if step == 0:
+            grad = module.pi.adapter_out.weight.grad
+            assert grad is not None and grad.abs().sum() > 0
+        optimizer.step()
+    end = mean_theta()
+    if better == "a_drl":
+        assert end > start + 0.2 and end > 0.8
+    else:
+        assert end < start - 0.2 and end < 0.2

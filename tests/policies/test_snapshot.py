@@ -1,0 +1,76 @@
+"""Snapshots: save -> load gives identical deterministic actions; bad snapshots are refused."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from arboids.envs import core
+from arboids.envs.config import EnvConfig
+from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, play
+from arboids.policies.kinds import SIDES, module_spec
+from arboids.policies.snapshot import (
+    META_FILE,
+    MODULE_FILE,
+    controller_for,
+    load_controller,
+    load_module,
+    save_snapshot,
+)
+
+MODEL = {"hidden": 32}
+
+
+@pytest.mark.parametrize("kind", ["arboids", "rp", "sac", "attacker_sac"])
+def test_save_load_gives_identical_deterministic_actions(kind, tmp_path):
+    module = module_spec(kind, MODEL).build()
+    module.make_target_networks()
+    save_snapshot(module, kind, MODEL, tmp_path / "snap")
+    assert set(torch.load(tmp_path / "snap" / MODULE_FILE, weights_only=True)) == set(module.state_dict())
+    loaded = load_module(tmp_path / "snap", side=SIDES[kind])
+    _, obs = core.reset(EnvConfig(n_defenders=4), np.random.default_rng(1), 8)
+    rows = obs.defender if SIDES[kind] == "defender" else obs.attacker
+    original = load_controller(tmp_path / "snap", side=SIDES[kind])
+    original.module = module
+    np.testing.assert_array_equal(original(rows), controller_for(kind, tmp_path / "snap")(rows))
+    assert type(loaded) is type(module)
+
+
+def test_inference_only_state_round_trips(tmp_path):
+    module = module_spec("arboids", MODEL).build()
+    save_snapshot(module.get_state(inference_only=True), "arboids", MODEL, tmp_path)
+    loaded = load_module(tmp_path)
+    assert not hasattr(loaded, "qf")
+    _, obs = core.reset(EnvConfig(), np.random.default_rng(2), 4)
+    controller = load_controller(tmp_path)
+    actions = controller(obs.defender)
+    assert actions.shape == (4, 3, 2) and 0 <= controller.last_theta <= 1
+
+
+def test_arboids_controller_plays_and_reports_theta(tmp_path):
+    save_snapshot(module_spec("arboids", MODEL).build(), "arboids", MODEL, tmp_path)
+    controller = controller_for("arboids", tmp_path)
+    codes = play(EnvConfig(horizon_s=2.0), controller, SCRIPTED_ATTACKERS["apf"], episodes=6, seed=0)
+    assert codes.shape == (6,) and 0 <= controller.mean_theta <= 1
+
+
+def test_scripted_kinds_need_no_directory():
+    assert controller_for("boids") is SCRIPTED_DEFENDERS["boids"]
+    assert controller_for("apf") is SCRIPTED_ATTACKERS["apf"]
+
+
+def test_bad_snapshots_are_refused(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        load_module(tmp_path / "missing")
+    with pytest.raises(ValueError, match="needs a snapshot"):
+        controller_for("arboids")
+    save_snapshot(module_spec("rp", MODEL).build(), "rp", MODEL, tmp_path / "rp")
+    with pytest.raises(ValueError, match="not 'arboids'"):
+        controller_for("arboids", tmp_path / "rp")
+    meta = json.loads((tmp_path / "rp" / META_FILE).read_text())
+    (tmp_path / "rp" / META_FILE).write_text(json.dumps({**meta, "kind": "mystery"}))
+    with pytest.raises(ValueError, match="unknown policy kind 'mystery'"):
+        load_module(tmp_path / "rp")
+    with pytest.raises(ValueError, match="unknown policy kind"):
+        save_snapshot(None, "nope", {}, tmp_path / "x")

@@ -1,0 +1,45 @@
+"""One schema validates both shipped configs and names what is wrong in a bad one."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+from pydantic import ValidationError
+
+from arboids.training.config import TrainConfig, load_config
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+
+
+@pytest.mark.parametrize("name", ["paper.yaml", "quick.yaml"])
+def test_shipped_configs_validate(name):
+    cfg = load_config(CONFIGS / name)
+    assert cfg.defender == "arboids" and cfg.attacker == "apf"
+
+
+def test_paper_config_has_the_paper_settings():
+    cfg = load_config(CONFIGS / "paper.yaml")
+    assert (cfg.sac.actor_lr, cfg.sac.critic_lr, cfg.sac.batch_size, cfg.sac.gamma, cfg.sac.tau) == (
+        1e-4, 1e-4, 4096, 0.99, 0.005)
+    assert (cfg.total_steps, cfg.sac.warmup_steps, cfg.evaluation.every_steps) == (1_000_000, 50_000, 5000)
+    assert cfg.model.hidden == 512 and cfg.env.n_defenders == 3
+    assert cfg.agility_range(0) == (1.5, 2.5) and cfg.agility_range(999_999) == (2.25, 3.25)
+
+
+@pytest.mark.parametrize("data, field", [
+    ({"sac": {"batch_sise": 256}}, "sac.batch_sise"),
+    ({"env": {"n_defenders": 0}}, "env.n_defenders"),
+    ({"defender": "robot"}, "defender"),
+    ({"curriculum": {"start": 0.4, "half_width": 0.5}}, "curriculum"),
+    ({"warp": 9}, "warp"),
+])
+def test_bad_configs_name_the_field(data, field, tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValidationError, match=field.replace(".", r"\.")):
+        load_config(path)
+
+
+def test_curriculum_off_uses_the_env_agility():
+    cfg = TrainConfig.model_validate({"curriculum": {"enabled": False}, "env": {"agility": 2.0}})
+    assert cfg.agility_range(0) == cfg.agility_range(10**6) == (2.0, 2.0)
