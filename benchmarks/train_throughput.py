@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 import ray
 import torch
-from ray.rllib.algorithms.sac import SAC
-from ray.rllib.core.columns import Columns
-
 from arboids.envs import core
 from arboids.envs.outcomes import Outcome
 from arboids.envs.rollout import apf_attacker
 from arboids.policies.kinds import module_spec
+from ray.rllib.algorithms.sac import SAC
+from ray.rllib.core.columns import Columns
+
 from arboids.training.algorithm import LeagueSAC, build_config
 from arboids.training.config import TrainConfig, load_config
 from arboids.training.replay import FlatReplay
@@ -138,7 +138,8 @@ def torch_rates(cfg: TrainConfig, seconds: float) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", type=Path, default=Path("configs/quick.yaml"))
     parser.add_argument("--seconds", type=float, default=60.0, help="timed seconds per pipeline")
     parser.add_argument("--stock-step", action="store_true")

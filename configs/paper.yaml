@@ -17,6 +17,7 @@ model:
   log_std_min: -20.0
   log_std_max: 2.0
   theta_noise: 0.1
+  theta_init: 0.1
 sac:
   actor_lr: 1.0e-4
   critic_lr: 1.0e-4

@@ -1,5 +1,5 @@
 # Sized for the 2-core CPU dev box (see docs/benchmarks.md for the measurements): the paper's
-# protocol and learning rates with a smaller network and batch, a shorter warm-up, one update
+# protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up, one update
 # per 4 env steps, and a 60-minute wall-clock bound.
 name: quick
 seed: 0

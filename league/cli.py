@@ -102,9 +102,17 @@ def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
 def _run_league(handle: service.LeagueHandle, job: str | None) -> None:
     from .phases import run_league
 
+    from .api.schemas import ratings_public
+    from .phases import plot_progress
+
     with service.running_job(handle, job) as report:
         run_league(handle, report)
-    typer.echo(f"league {handle.name!r}: every phase completed; see `league ratings`")
+    typer.echo(f"league {handle.name!r}: every phase completed\n")
+    _print_ratings(ratings_public(service.ratings(handle), service.nash(handle)))
+    matrix_plot = handle.directory / "matrix.png"
+    _plot_matrix(service.matrix(handle), matrix_plot)
+    typer.echo(f"\ncross-play matrix plot: {matrix_plot}")
+    typer.echo(f"training curves over phases: {plot_progress(handle, handle.directory / 'phases.png')}")
 
 
 @app.command()
@@ -162,6 +170,10 @@ def ratings(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
     if as_json:
         typer.echo(public.model_dump_json(indent=2))
         return
+    _print_ratings(public)
+
+
+def _print_ratings(public) -> None:
     for role, rows in (("defender", public.defender), ("attacker", public.attacker)):
         typer.echo(f"{role}s")
         for rank, row in enumerate(rows, 1):

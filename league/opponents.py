@@ -70,7 +70,7 @@ class FrozenOpponents:
 
     def win_history(self) -> dict[str, list[bool]]:
         """The recent results per opponent, to carry over to the next phase of this learner."""
-        return {name: list(self.tracker._results.get(name, ())) for name in self.members}
+        return {name: self.tracker.history(name) for name in self.members}
 
     def summary(self) -> dict[str, dict[str, float]]:
         """Per opponent: sampling probability, learner win rate and episodes in the window."""

@@ -228,6 +228,42 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
         algo.stop()
 
 
+def plot_progress(league: LeagueHandle, path: Path) -> Path:
+    """Defender success and collision rate of the training episodes over the phases."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with (league.directory / PROGRESS_FILE).open() as handle:
+        rows = list(csv.DictReader(handle))
+    steps, success, collision, edges = [], [], [], []
+    total, last_phase = 0, None
+    for row in rows:
+        if row["phase"] != last_phase:  # a new phase starts where the previous one ended
+            offset, last_phase = total, row["phase"]
+            edges.append((offset, row["side"]))
+        total = offset + int(row["phase_steps"])
+        episodes = int(row["episodes"])
+        steps.append(total)
+        success.append(float(row["defender_success"]))
+        collision.append(int(row["collision"]) / episodes)
+    figure, axes = plt.subplots(figsize=(7, 3.5), dpi=110)
+    for start, side in edges:
+        axes.axvline(start, color="grey", lw=0.6)
+        axes.text(start, 1.02, side, fontsize=8, color="tab:red" if side == "attacker" else "tab:blue")
+    axes.plot(steps, success, marker=".", label="defender success")
+    axes.plot(steps, collision, marker=".", label="defender collision rate")
+    axes.set_xlabel("league env steps (training episodes)")
+    axes.set_ylim(0, 1.08)
+    axes.legend(loc="lower right", fontsize=8)
+    axes.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+    return Path(path)
+
+
 def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     """Every phase not completed yet (resuming a killed one), then the matrix and the ratings."""
     service.sweep_orphans(league)

@@ -9,16 +9,21 @@ critics score (s, a_DRL, theta) and theta learns through the critic's gradient i
 loss (the adapter's weights sit in `pi`, under the actor optimizer). The entropy term covers
 a_DRL only: `policy` returns the log-probability of a_DRL alone. Exploration adds
 N(0, theta_noise) to theta and clips to [0, 1], during training only.
+
+The adapter's output bias starts at atanh(2 theta_init - 1), so an untrained ARBoids starts
+near the Boids prior (theta ~ theta_init, default 0.1) rather than at an even blend with a
+random residual, as the paper's curves do (ARBoids starts at the Boids success rate).
 """
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import torch
-from torch import nn
-
 from arboids.envs.observations import A_BOIDS
+from torch import nn
 
 from .networks import DefenderEncoder, SquashedGaussian
 from .sac import SACModule
@@ -27,11 +32,13 @@ from .sac import SACModule
 class ARBoidsHead(nn.Module):
     """Squashed Gaussian a_DRL plus the theta adapter."""
 
-    def __init__(self, hidden: int, log_std_min: float, log_std_max: float):
+    def __init__(self, hidden: int, log_std_min: float, log_std_max: float, theta_init: float):
         super().__init__()
         self.gaussian = SquashedGaussian(hidden, log_std_min, log_std_max)
         self.adapter_in = nn.Sequential(nn.Linear(4, hidden // 4), nn.LeakyReLU())
         self.adapter_out = nn.Linear(hidden + hidden // 4, 1)
+        with torch.no_grad():
+            self.adapter_out.bias.fill_(math.atanh(2.0 * theta_init - 1.0))
 
     def theta(self, features: torch.Tensor, a_drl: torch.Tensor, a_boids: torch.Tensor) -> torch.Tensor:
         embedded = self.adapter_in(torch.cat([a_drl, a_boids], -1))
@@ -45,7 +52,8 @@ class ARBoidsModule(SACModule):
         return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim)
 
     def build_head(self, hidden: int) -> nn.Module:
-        return ARBoidsHead(hidden, self.settings["log_std_min"], self.settings["log_std_max"])
+        return ARBoidsHead(hidden, self.settings["log_std_min"], self.settings["log_std_max"],
+                           self.settings["theta_init"])
 
     def policy(self, obs: torch.Tensor, sample: bool, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
         features = self.pi_encoder(obs)

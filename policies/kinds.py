@@ -17,9 +17,8 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
-
 from arboids.envs.observations import ATTACKER_OBS_DIM, defender_obs_dim
+from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
 
 from .arboids import ARBoidsModule
 from .residual import ResidualModule

@@ -19,9 +19,8 @@ from __future__ import annotations
 import math
 
 import torch
-from torch import nn
-
 from arboids.envs.observations import A_BOIDS, ATTACKER_SENSING_RANGE, S_AT, S_BOIDS, S_D_START
+from torch import nn
 
 DISTANCE_SCALE = 50.0
 SPEED_SCALE = 5.0

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import torch
-from torch import nn
-
 from arboids.envs.observations import A_BOIDS
+from torch import nn
 
 from .networks import DefenderEncoder
 from .sac import SACModule

@@ -8,10 +8,9 @@ MultiRLModule) and refuse to train.
 
 from __future__ import annotations
 
+from arboids.envs.observations import A_APF, A_BOIDS
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.torch.torch_rl_module import TorchRLModule
-
-from arboids.envs.observations import A_APF, A_BOIDS
 
 from .sac import THRUST_SPACE
 

@@ -21,10 +21,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, Controller
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule
-
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, Controller
 
 from .kinds import SCRIPTED, SIDES, check_kind, module_spec
 

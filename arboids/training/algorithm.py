@@ -31,7 +31,6 @@ with `save_to_path` resumes the step count, buffer, weights, optimizers and curr
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Literal
 
 from ray.rllib.algorithms.sac import SAC, SACConfig

@@ -28,6 +28,8 @@ class ModelSettings(_Section):
     log_std_min: float = Field(-20.0, description="Lower clamp of the Gaussian's log-std.")
     log_std_max: float = Field(2.0, description="Upper clamp of the Gaussian's log-std.")
     theta_noise: float = Field(0.1, ge=0, description="ARBoids: std of the exploration noise on theta.")
+    theta_init: float = Field(0.1, gt=0, lt=1, description="ARBoids: theta of the untrained adapter "
+                              "(its output bias), so training starts near the Boids prior.")
 
 
 class SACSettings(_Section):

@@ -37,7 +37,8 @@ class FlatReplay:
         if count == 0:
             return
         if not self.data:
-            self.data = {k: np.zeros((self.capacity, *v.shape[1:]), np.float32) for k, v in transitions.items()}
+            self.data = {k: np.zeros((self.capacity, *v.shape[1:]), np.float32)
+                         for k, v in transitions.items()}
         rows = (self.cursor + np.arange(count)) % self.capacity
         for key, value in transitions.items():
             self.data[key][rows] = value

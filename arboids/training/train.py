@@ -14,6 +14,7 @@ i.e. roughly its prior) and then every `evaluation.every_steps`.
 from __future__ import annotations
 
 import csv
+import math
 import shutil
 import time
 from pathlib import Path
@@ -58,10 +59,39 @@ def _losses(result: dict) -> dict:
     return {key: float(module[key]) for key in LOSS_KEYS if key in module}
 
 
+class MetricsLog:
+    """One row per evaluation to metrics.csv (appending on resume) and to TensorBoard."""
+
+    def __init__(self, run_dir: Path):
+        path = run_dir / "metrics.csv"
+        new = not path.exists()
+        self.file = open(path, "a", newline="")
+        self.rows = csv.DictWriter(self.file, CSV_FIELDS)
+        if new:
+            self.rows.writeheader()
+        self.writer = SummaryWriter(str(run_dir / "tb"))
+
+    def write(self, row: dict) -> None:
+        self.rows.writerow({key: row.get(key, "") for key in CSV_FIELDS})
+        self.file.flush()
+        step = row["env_steps"]
+        for key in ("success_rate", "mean_theta", "agility_low", "agility_high"):
+            if math.isfinite(row[key]):  # mean_theta is NaN for policies without theta
+                self.writer.add_scalar(f"charts/{key}", row[key], step)
+        for key in LOSS_KEYS:
+            if key in row:
+                self.writer.add_scalar(f"losses/{key}", row[key], step)
+
+    def close(self) -> None:
+        self.file.close()
+        self.writer.close()
+
+
 def train(config_path: Path, out_dir: Path | None = None) -> Path:
     """Train the configured defender against APF; returns the run directory."""
     cfg = load_config(config_path)
-    run_dir = Path(out_dir) if out_dir else Path("runs") / f"{cfg.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    run_dir = Path(out_dir) if out_dir else Path("runs") / f"{cfg.name}-{stamp}"
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
     torch.manual_seed(cfg.seed)
@@ -72,46 +102,34 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     resume = latest_checkpoint(run_dir)
     if resume is not None:
         algo.restore_from_path(resume / "algorithm")
-    every = cfg.evaluation.every_steps
-    next_eval = 0 if resume is None else (algo.env_steps // every + 1) * every
-    next_checkpoint = (algo.env_steps // cfg.runners.checkpoint_every_steps + 1) * cfg.runners.checkpoint_every_steps
-    deadline = time.monotonic() + 60 * cfg.time_limit_minutes if cfg.time_limit_minutes else float("inf")
+    eval_every, checkpoint_every = cfg.evaluation.every_steps, cfg.runners.checkpoint_every_steps
+    next_eval = 0 if resume is None else (algo.env_steps // eval_every + 1) * eval_every
+    next_checkpoint = (algo.env_steps // checkpoint_every + 1) * checkpoint_every
     start = time.monotonic()
-
-    csv_path = run_dir / "metrics.csv"
-    new_csv = not csv_path.exists()
-    with open(csv_path, "a", newline="") as csv_file, SummaryWriter(str(run_dir / "tb")) as writer, \
-            tqdm(total=cfg.total_steps, initial=algo.env_steps, unit="step", desc=cfg.name) as bar:
-        rows = csv.DictWriter(csv_file, CSV_FIELDS)
-        if new_csv:
-            rows.writeheader()
-        losses: dict = {}
-        while True:
-            if algo.env_steps >= next_eval:
-                low, high = cfg.agility_range(algo.env_steps)
-                row = {"env_steps": algo.env_steps, "updates": algo.updates,
+    deadline = start + 60 * cfg.time_limit_minutes if cfg.time_limit_minutes else float("inf")
+    log, losses = MetricsLog(run_dir), {}
+    bar = tqdm(total=cfg.total_steps, initial=algo.env_steps, unit="step", desc=cfg.name)
+    while True:
+        if algo.env_steps >= next_eval:
+            low, high = cfg.agility_range(algo.env_steps)
+            result = evaluate(algo.learner_module("defender"), cfg.env, cfg.evaluation)
+            log.write({"env_steps": algo.env_steps, "updates": algo.updates,
                        "wall_s": round(time.monotonic() - start, 1), "agility_low": low,
-                       "agility_high": high, **evaluate(algo.learner_module("defender"), cfg.env,
-                                                        cfg.evaluation), **losses}
-                rows.writerow({key: row.get(key, "") for key in CSV_FIELDS})
-                csv_file.flush()
-                for key in ("success_rate", "mean_theta", "agility_low", "agility_high"):
-                    writer.add_scalar(f"charts/{key}", row[key], algo.env_steps)
-                for key, value in losses.items():
-                    writer.add_scalar(f"losses/{key}", value, algo.env_steps)
-                bar.set_postfix(success=f"{row['success_rate']:.2f}")
-                next_eval += every
-            if algo.env_steps >= cfg.total_steps or time.monotonic() >= deadline:
-                break
-            before = algo.env_steps
-            losses = _losses(algo.train()) or losses
-            bar.update(algo.env_steps - before)
-            if algo.env_steps >= next_checkpoint:
-                save_checkpoint(algo, cfg, run_dir)
-                next_checkpoint += cfg.runners.checkpoint_every_steps
-        writer.add_scalar("charts/env_steps_per_s", (algo.env_steps - bar.initial) /
-                          max(time.monotonic() - start, 1e-9), algo.env_steps)
-    if latest_checkpoint(run_dir) is None or latest_checkpoint(run_dir).name != f"step_{algo.env_steps:09d}":
+                       "agility_high": high, **result, **losses})
+            bar.set_postfix(success=f"{result['success_rate']:.2f}")
+            next_eval += eval_every
+        if algo.env_steps >= cfg.total_steps or time.monotonic() >= deadline:
+            break
+        before = algo.env_steps
+        losses = _losses(algo.train()) or losses
+        bar.update(algo.env_steps - before)
+        if algo.env_steps >= next_checkpoint:
+            save_checkpoint(algo, cfg, run_dir)
+            next_checkpoint += checkpoint_every
+    bar.close()
+    log.close()
+    latest = latest_checkpoint(run_dir)
+    if latest is None or latest.name != f"step_{algo.env_steps:09d}":
         save_checkpoint(algo, cfg, run_dir)
     algo.stop()
     return run_dir

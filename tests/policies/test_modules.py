@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 import torch
-from ray.rllib.core.columns import Columns
-
 from arboids.envs import core
 from arboids.envs.config import EnvConfig
 from arboids.envs.observations import A_APF, A_BOIDS
 from arboids.policies.kinds import MODULES, SIDES, module_spec
+from ray.rllib.core.columns import Columns
 
 MODEL = {"hidden": 32}
 
@@ -102,7 +101,7 @@ def test_theta_learns_through_the_critic_toward_the_better_action(better):
 
     def constructed_q(batch):
         stored = batch[Columns.ACTIONS]
-        a_drl, theta = stored[:, :2], stored[:, 2:]
+        theta = stored[:, 2:]
         executed = theta * a_drl_fixed + (1 - theta) * a_boids  # a_DRL pinned: only theta matters
         good = a_drl_fixed if better == "a_drl" else a_boids
         return -((executed - good) ** 2).sum(-1)

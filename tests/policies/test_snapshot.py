@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 import torch
-
 from arboids.envs import core
 from arboids.envs.config import EnvConfig
 from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, play

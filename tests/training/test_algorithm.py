@@ -134,3 +134,19 @@ def test_resumed_algorithm_continues_steps_buffer_weights_and_curriculum(ray_loc
         assert second.env_steps > steps and second.updates > updates
     finally:
         second.stop()
+
+
+def test_set_module_weights_reaches_learner_and_env_runner(ray_local):
+    from arboids.policies.kinds import module_spec
+
+    from arboids.training.algorithm import set_module_weights
+
+    algo = build_algorithm(tiny(), attacker="attacker_sac")
+    try:
+        source = module_spec("attacker_sac", {"hidden": 16}).build()
+        set_module_weights(algo, "attacker", source.state_dict())
+        for module in (algo.learner_module("attacker"), algo.env_runner.module["attacker"]):
+            for key, value in source.state_dict().items():
+                assert torch.equal(module.state_dict()[key], value)
+    finally:
+        algo.stop()

@@ -1,0 +1,50 @@
+"""`train(config, out)`: metrics, checkpoints with a defender snapshot, evaluate-able output, resume."""
+
+import csv
+
+import numpy as np
+import yaml
+from arboids.envs.config import EnvConfig
+from arboids.envs.rollout import SCRIPTED_ATTACKERS, play
+from arboids.policies.snapshot import controller_for
+
+from arboids.training import train
+
+CONFIG = {"name": "smoke", "total_steps": 1000, "model": {"hidden": 16},
+          "sac": {"batch_size": 16, "warmup_steps": 200, "buffer_size": 5000},
+          "evaluation": {"every_steps": 500, "episodes": 10},
+          "runners": {"rollout_fragment_length": 25, "checkpoint_every_steps": 1000}}
+
+
+def write(path, data):
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def rows(run_dir):
+    with open(run_dir / "metrics.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path):
+    run_dir = train(write(tmp_path / "a.yaml", CONFIG), tmp_path / "run")
+    first = rows(run_dir)
+    assert [int(r["env_steps"]) for r in first] == [0, 1000]
+    assert all(0 <= float(r["success_rate"]) <= 1 and 0 <= float(r["mean_theta"]) <= 1 for r in first)
+    assert int(first[-1]["updates"]) > 0 and first[-1]["qf_loss"] != ""
+    assert any((run_dir / "tb").iterdir())
+    checkpoint = run_dir / "checkpoints" / "step_000001000"
+    assert (checkpoint / "algorithm").is_dir() and (checkpoint / "defender" / "module.pt").is_file()
+
+    # `arboids evaluate --defender RUN_DIR` path: the run's latest snapshot plays deterministically.
+    controller = controller_for("arboids", run_dir)
+    cfg = EnvConfig(horizon_s=4.0)
+    codes = [play(cfg, controller, SCRIPTED_ATTACKERS["apf"], 4, seed=3) for _ in range(2)]
+    np.testing.assert_array_equal(codes[0], codes[1])
+
+    # Resume: same directory, a longer budget; steps and updates continue from the checkpoint.
+    train(write(tmp_path / "b.yaml", {**CONFIG, "total_steps": 2000}), run_dir)
+    resumed = rows(run_dir)
+    assert [int(r["env_steps"]) for r in resumed] == [0, 1000, 2000]
+    assert int(resumed[-1]["updates"]) > int(first[-1]["updates"])
+    assert float(resumed[-1]["agility_low"]) == 2.25  # curriculum: last stage, mean 2.75
