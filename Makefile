@@ -11,9 +11,9 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-# The main job: the baseline evaluation (Boids vs APF) on the embedded defaults.
+# The main job: a small league on the embedded defaults (local Ray, SQLite, ./leagues/quick).
 main: $(STAMP)
-	$(VENV)/bin/arboids evaluate --defender boids --attacker apf --agility 1.5,2.0,2.5,3.0 --defenders 3 --episodes 1000 --seed 0 --plot success_vs_agility.png
+	$(VENV)/bin/arboids league start configs/league-quick.yaml
 
 test: $(STAMP)
 	$(VENV)/bin/pytest

@@ -1,14 +1,16 @@
-# A small league that finishes in minutes on a 2-core machine: three short alternating
-# phases, a mid-phase snapshot each, and a coarse cross-play matrix.
+# The README's main job: a small league that finishes in minutes on a 2-core machine.
+# Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
+# frozen pool, then a 20-episode cross-play matrix and the ratings.
 name: quick
 root: leagues
 env:
   n_defenders: 3
   agility: 2.0
 phases:
-  - {side: defender, env_steps: 3000, snapshot_every: 1500}
-  - {side: attacker, env_steps: 3000, snapshot_every: 1500}
-  - {side: defender, env_steps: 3000, snapshot_every: 1500}
+  - {side: defender, env_steps: 2000, snapshot_every: 1000}
+  - {side: attacker, env_steps: 2000, snapshot_every: 1000}
+  - {side: defender, env_steps: 2000, snapshot_every: 1000}
+  - {side: attacker, env_steps: 2000, snapshot_every: 1000}
 sampling:
   mode: pfsp
   weighting: hard
@@ -19,7 +21,7 @@ evaluation:
   seed: 0
   batch: 256
 training:
-  sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500}
+  sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500, updates_per_step: 0.25,
+        actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4}
   model: {hidden: 64}
-  evaluation: {every_steps: 1500, episodes: 20}
-  runners: {checkpoint_every_steps: 1500}
+  curriculum: {enabled: false}
