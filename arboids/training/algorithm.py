@@ -1,7 +1,7 @@
 """The RLlib SAC algorithm that trains one side of the target-defense game.
 
     algo = build_algorithm(cfg, defender="arboids", attacker="apf", train_side="defender")
-    algo.train()                      # one RLlib iteration (>= sample_steps_per_iteration env steps)
+    algo.train()                      # one RLlib iteration (>= runners.steps_per_iteration env steps)
     algo.env_steps, algo.updates      # this run's counters (restored with checkpoints)
     algo.learner_module("defender")   # the learner's module (take snapshots from it)
 
@@ -56,8 +56,6 @@ from arboids.policies.sac import SACModule
 from .config import TrainConfig
 from .env import ATTACKER, DefenseMultiAgentEnv
 from .replay import FlatReplay, transitions
-
-SAMPLE_STEPS_PER_ITERATION = 1000
 
 
 def agent_to_module(agent_id: str, episode=None, **kwargs) -> str:
@@ -215,7 +213,7 @@ def build_config(cfg: TrainConfig, *, defender: str | None = None, attacker: str
                   # Unused (training_step replays from FlatReplay); SAC's validation wants one.
                   replay_buffer_config={"type": "MultiAgentEpisodeReplayBuffer", "capacity": 1})
         .reporting(min_time_s_per_iteration=0,
-                   min_sample_timesteps_per_iteration=SAMPLE_STEPS_PER_ITERATION)
+                   min_sample_timesteps_per_iteration=runners.steps_per_iteration)
         .debugging(seed=cfg.seed)
     )
     config.arboids_train_config = cfg.model_dump(mode="json")

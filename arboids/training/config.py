@@ -85,6 +85,8 @@ class RunnerSettings(_Section):
     num_env_runners: int = Field(0, ge=0, description="Remote env runners (0: sample in-process).")
     envs_per_runner: int = Field(1, ge=1, description="Vectorised envs per env runner.")
     rollout_fragment_length: int = Field(8, ge=1, description="Env steps per runner per sample call.")
+    steps_per_iteration: int = Field(1000, ge=1, description="Env steps (at least) per "
+                                     "`algo.train()` iteration: the trainer's reporting grain.")
     checkpoint_every_steps: int = Field(50_000, ge=1, description="Env steps between checkpoints.")
 
 

@@ -118,3 +118,15 @@ def test_kill_during_a_phase_then_resume_loses_nothing(ray_local, tmp_path):
     assert {"defender-p0-2000", "defender-p0-3000", "attacker-p1-1000"} <= set(after)
     assert all(p.status == "completed" for p in service.status(league).phases)
     assert not [p for p in (tmp_path / "crash" / "snapshots").iterdir() if p.name.startswith(".")]
+
+    # Resuming a finished league only reports: ratings per role and where the plots are.
+    from typer.testing import CliRunner
+
+    from arboids.cli import app
+
+    result = CliRunner().invoke(app, ["league", "resume", "--root", str(tmp_path), "--league", "crash"])
+    assert result.exit_code == 0, result.output
+    assert "defenders" in result.output and "attackers" in result.output
+    assert "defender-p0-3000" in result.output and "Nash value" in result.output
+    assert (tmp_path / "crash" / "matrix.png").stat().st_size > 0
+    assert (tmp_path / "crash" / "phases.png").stat().st_size > 0

@@ -93,7 +93,7 @@ def test_theta_learns_through_the_critic_toward_the_better_action(better):
     """Constructed critic: Q = -|executed - a_good|^2 with a_good either a_DRL or a_Boids.
     The actor loss of `_forward_train` must move theta toward 1, resp. 0."""
     torch.manual_seed(0)
-    module = module_spec("arboids", MODEL).build()
+    module = module_spec("arboids", {**MODEL, "theta_init": 0.5}).build()
     module.make_target_networks()
     obs = observations("arboids", 3, batch=20)
     a_boids = obs[:, A_BOIDS]

@@ -12,7 +12,7 @@ from arboids.training.replay import transitions
 
 TINY = {"total_steps": 4000, "model": {"hidden": 16},
         "sac": {"batch_size": 16, "warmup_steps": 40, "buffer_size": 5000},
-        "runners": {"rollout_fragment_length": 20}}
+        "runners": {"rollout_fragment_length": 20, "steps_per_iteration": 200}}
 
 
 def tiny(**overrides) -> TrainConfig:
@@ -105,7 +105,7 @@ def test_time_limit_is_bootstrapped_only_when_configured(ray_local, bootstrap):
 
 
 def test_resumed_algorithm_continues_steps_buffer_weights_and_curriculum(ray_local, tmp_path):
-    cfg = tiny(total_steps=2000)
+    cfg = tiny(total_steps=400)
     first = build_algorithm(cfg)
     try:
         first.train()

@@ -13,7 +13,8 @@ from arboids.training import train
 CONFIG = {"name": "smoke", "total_steps": 1000, "model": {"hidden": 16},
           "sac": {"batch_size": 16, "warmup_steps": 200, "buffer_size": 5000},
           "evaluation": {"every_steps": 500, "episodes": 10},
-          "runners": {"rollout_fragment_length": 25, "checkpoint_every_steps": 1000}}
+          "runners": {"rollout_fragment_length": 25, "checkpoint_every_steps": 1000,
+                      "steps_per_iteration": 250}}
 
 
 def write(path, data):
