@@ -177,11 +177,21 @@ def train(
 def serve(
     host: Annotated[str, typer.Option(help="Bind address; 127.0.0.1 unless told otherwise.")] = "127.0.0.1",
     port: Annotated[int, typer.Option(min=1, max=65535)] = 8000,
+    root: Annotated[Path | None, typer.Option(envvar="ARBOIDS_LEAGUE_ROOT",
+                                              help="Folder holding the leagues (default ./leagues).")] = None,
 ):
-    """Serve the league HTTP API (OpenAPI at /openapi.json)."""
+    """Serve the league HTTP API (OpenAPI at /openapi.json); POSTs need the bearer token."""
+    from pydantic import ValidationError
+
     from arboids.league.api import serve as run_server
 
-    run_server(host=host, port=port)
+    try:
+        run_server(host=host, port=port, root=root)
+    except ValidationError as err:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
+        typer.secho(f"error: invalid server settings ({problems}); ARBOIDS_API_TOKEN must be at "
+                    "least 16 characters", err=True, fg=typer.colors.RED)
+        raise typer.Exit(2) from None
 
 
 if __name__ == "__main__":
