@@ -43,17 +43,17 @@ def force_to_thrust(fx, fy, psi, agility):
 
 
 @njit(cache=True)
-def boids_forces(x, y, vel_x, vel_y, attacker_x, attacker_y, paper_form):
-    """Weighted Boids forces on each defender of one environment.
+def boids_forces(x, y, vel_x, vel_y, attacker_x, attacker_y, paper_form, forces):
+    """Weighted Boids forces on each defender of one environment, written into `forces`.
 
-    x, y, vel_x, vel_y: (n,) positions and ground velocities. Returns an (n, 4, 2) array:
-    separation, alignment, cohesion, attraction (each times its weight) as world vectors.
+    x, y, vel_x, vel_y: (n,) positions and ground velocities. forces: an (n, 4, 2) array that
+    receives separation, alignment, cohesion, attraction (each times its weight) as world
+    vectors; passed in so that a batch reuses one buffer.
     Release form: separation sum_j (x_i - x_j) / max(d_ij - 3.5, 0.01)^2 over neighbours,
     alignment = mean velocity, cohesion = mean position - x_i. Paper form (eqs. 9-12):
     unit-vector separation, neighbour-mean velocity - own, neighbour centroid - x_i.
     """
     n = x.shape[0]
-    forces = np.zeros((n, 4, 2))
     mean_vx, mean_vy, mean_x, mean_y = vel_x.mean(), vel_y.mean(), x.mean(), y.mean()
     for i in range(n):
         sep_x = sep_y = sum_vx = sum_vy = sum_x = sum_y = 0.0
@@ -89,7 +89,6 @@ def boids_forces(x, y, vel_x, vel_y, attacker_x, attacker_y, paper_form):
         forces[i, 1, 0], forces[i, 1, 1] = K_ALI * ali_x, K_ALI * ali_y
         forces[i, 2, 0], forces[i, 2, 1] = K_COH * coh_x, K_COH * coh_y
         forces[i, 3, 0], forces[i, 3, 1] = K_ATT * (attacker_x - x[i]), K_ATT * (attacker_y - y[i])
-    return forces
 
 
 @njit(cache=True)

@@ -51,9 +51,10 @@ def defender_observations(x, y, psi, vel_x, vel_y, s_at_noise, noise_distance, n
     """
     batch, n = x.shape[0], x.shape[1] - 1
     obs = np.zeros((batch, n, S_D_START + 2 * (n - 1)), dtype=np.float32)
+    forces = np.empty((n, 4, 2))
     for b in range(batch):
         ax, ay = x[b, n], y[b, n]
-        forces = boids_forces(x[b, :n], y[b, :n], vel_x[b, :n], vel_y[b, :n], ax, ay, paper_form)
+        boids_forces(x[b, :n], y[b, :n], vel_x[b, :n], vel_y[b, :n], ax, ay, paper_form, forces)
         attacker_speed = np.hypot(vel_x[b, n], vel_y[b, n])
         attacker_course = np.arctan2(vel_y[b, n], vel_x[b, n])
         for i in range(n):
@@ -91,14 +92,21 @@ def attacker_observations(x, y, psi, agility, apf_noise_x, apf_noise_y):
     """(B, 10) float32 attacker observations; x, y, psi: (B, N) with the attacker last."""
     batch, n = x.shape[0], x.shape[1] - 1
     obs = np.zeros((batch, ATTACKER_OBS_DIM), dtype=np.float32)
+    dist = np.empty(n)
+    taken = np.empty(n, dtype=np.bool_)
     for b in range(batch):
         ax, ay, heading = x[b, n], y[b, n], psi[b, n]
         obs[b, 0] = np.hypot(ax, ay)
         obs[b, 1] = wrap_angle(np.arctan2(-ay, -ax) - heading)
-        dist = np.hypot(x[b, :n] - ax, y[b, :n] - ay)
-        order = np.argsort(dist, kind="mergesort")
+        for j in range(n):
+            dist[j] = np.hypot(x[b, j] - ax, y[b, j] - ay)
+        taken[:] = False
         for slot in range(min(ATTACKER_SENSED, n)):
-            j = order[slot]
+            j = -1  # the nearest defender not listed yet; ties go to the lower index
+            for k in range(n):
+                if not taken[k] and (j < 0 or dist[k] < dist[j]):
+                    j = k
+            taken[j] = True
             if dist[j] < ATTACKER_SENSING_RANGE:
                 obs[b, 2 + 2 * slot] = dist[j]
                 obs[b, 3 + 2 * slot] = wrap_angle(np.arctan2(y[b, j] - ay, x[b, j] - ax) - heading)

@@ -28,7 +28,9 @@ def boids(x, y, vx=None, vy=None, attacker=(50.0, 0.0), paper=False):
     x, y = np.array(x, float), np.array(y, float)
     vx = np.zeros_like(x) if vx is None else np.array(vx, float)
     vy = np.zeros_like(x) if vy is None else np.array(vy, float)
-    return C.boids_forces(x, y, vx, vy, attacker[0], attacker[1], paper)
+    forces = np.full((len(x), 4, 2), np.nan)
+    C.boids_forces(x, y, vx, vy, attacker[0], attacker[1], paper, forces)
+    return forces
 
 
 def test_release_separation_diverges_near_3_5_m_and_stops_at_15_m():
