@@ -28,7 +28,11 @@ def test_the_paper_league_has_five_alternating_phases_of_2_5m_steps():
 def test_the_quick_league_is_small_and_its_training_section_validates():
     config = load_league_config(CONFIGS / "league-quick.yaml")
     assert config.total_env_steps <= 20_000
-    assert config.train_config(config.phases[0].env_steps).total_steps == 3000
+    sides = [phase.side for phase in config.phases]
+    assert sides[0] == "defender" and all(a != b for a, b in zip(sides, sides[1:]))
+    training = config.train_config(config.phases[0].env_steps)
+    assert training.total_steps == config.phases[0].env_steps
+    assert training.model.hidden == config.training["model"]["hidden"]
 
 
 @pytest.mark.parametrize("change, location", [
