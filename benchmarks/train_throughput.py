@@ -25,8 +25,10 @@ from arboids.envs import core
 from arboids.envs.outcomes import Outcome
 from arboids.envs.rollout import apf_attacker
 from arboids.policies.kinds import module_spec
+from ray.rllib.algorithms.dqn.dqn import calculate_rr_weights
 from ray.rllib.algorithms.sac import SAC
 from ray.rllib.core.columns import Columns
+from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
 
 from arboids.training.algorithm import LeagueSAC, build_config
 from arboids.training.config import TrainConfig, load_config
@@ -34,14 +36,14 @@ from arboids.training.replay import FlatReplay
 
 
 class StockStepSAC(LeagueSAC):
-    """LeagueSAC's modules and learner with RLlib's own SAC training_step."""
+    """LeagueSAC's modules and learner with RLlib's own SAC training_step (episode replay
+    buffer, learner connector; `training_intensity` sets the same update-to-data ratio)."""
 
     def training_step(self):
-        before = self.metrics.peek(("env_runners", "num_env_steps_sampled_lifetime"), default=0)
         SAC.training_step(self)
-        self.env_steps = self.metrics.peek(("env_runners", "num_env_steps_sampled_lifetime"), default=0)
+        self.env_steps = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
         if self.env_steps >= self.config.num_steps_sampled_before_learning_starts:
-            self.updates += int(self.env_steps > before)
+            self.updates += calculate_rr_weights(self.config)[1]
 
 
 def rllib_rates(cfg: TrainConfig, seconds: float, stock_step: bool) -> dict:
@@ -49,7 +51,8 @@ def rllib_rates(cfg: TrainConfig, seconds: float, stock_step: bool) -> dict:
     if stock_step:
         config.algo_class = StockStepSAC
         config.training(replay_buffer_config={"type": "MultiAgentEpisodeReplayBuffer",
-                                              "capacity": cfg.sac.buffer_size})
+                                              "capacity": cfg.sac.buffer_size},
+                        training_intensity=cfg.sac.updates_per_step * cfg.sac.batch_size)
     algo = config.build_algo()
     try:
         while algo.updates == 0:
@@ -149,6 +152,7 @@ def main() -> None:
     # Both pipelines start learning after one batch of transitions.
     cfg = cfg.model_copy(update={"sac": cfg.sac.model_copy(update={"warmup_steps": 0})})
     torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.runners.torch_threads)  # both pipelines (LeagueSAC sets it too)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     rllib = rllib_rates(cfg, args.seconds, args.stock_step)
     plain = torch_rates(cfg, args.seconds)

@@ -47,3 +47,4 @@ runners:
   envs_per_runner: 1
   rollout_fragment_length: 8
   checkpoint_every_steps: 50000
+  torch_threads: 1

@@ -50,7 +50,8 @@ def observation_space(side: str, n_defenders: int) -> gym.spaces.Box:
 
 
 def module_spec(kind: str, model_config: dict | None = None, n_defenders: int = 3,
-                inference_only: bool = False) -> RLModuleSpec:
+                inference_only: bool | None = None) -> RLModuleSpec:
+    """None lets RLlib choose (inference-only copies on env runners, full ones on learners)."""
     module_class = MODULES[check_kind(kind)]
     return RLModuleSpec(
         module_class=module_class,

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import torch
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
 from ray.rllib.core.learner.learner import Learner
@@ -84,6 +85,15 @@ class LeagueSACConfig(SACConfig):
         super().__init__(algo_class=algo_class or LeagueSAC)
         self.arboids_train_config: dict = {}
 
+    def get_multi_rl_module_spec(self, *args, inference_only: bool = False, **kwargs):
+        # RLlib leaves user-given per-module specs as they are; mark them inference-only for
+        # the env runners so that those build actors only (no critics, lighter weight sync).
+        spec = super().get_multi_rl_module_spec(*args, inference_only=inference_only, **kwargs)
+        if inference_only:
+            for module_spec_ in spec.rl_module_specs.values():
+                module_spec_.inference_only = True
+        return spec
+
 
 class LeagueSAC(SAC):
     @classmethod
@@ -91,8 +101,9 @@ class LeagueSAC(SAC):
         return LeagueSACConfig()
 
     def setup(self, config):
+        self.train_config = TrainConfig.model_validate(config.arboids_train_config)
+        torch.set_num_threads(self.train_config.runners.torch_threads)
         super().setup(config)
-        self.train_config = TrainConfig.model_validate(self.config.arboids_train_config)
         sac = self.train_config.sac
         self.replays = {mid: FlatReplay(sac.buffer_size, seed=self.train_config.seed)
                         for mid in self.config.policies_to_train}

@@ -88,6 +88,9 @@ class RunnerSettings(_Section):
     steps_per_iteration: int = Field(1000, ge=1, description="Env steps (at least) per "
                                      "`algo.train()` iteration: the trainer's reporting grain.")
     checkpoint_every_steps: int = Field(50_000, ge=1, description="Env steps between checkpoints.")
+    torch_threads: int = Field(1, ge=1, description="torch intra-op threads of the training "
+                               "process. 1 by default: on the shared 2-core box two threads made "
+                               "an update ~10x slower under load (docs/benchmarks.md).")
 
 
 class TrainConfig(_Section):

@@ -91,7 +91,8 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     """Train the configured defender against APF; returns the run directory."""
     cfg = load_config(config_path)
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(out_dir) if out_dir else Path("runs") / f"{cfg.name}-{stamp}"
+    # Absolute: RLlib's save_to_path / restore_from_path reject relative paths (pyarrow URIs).
+    run_dir = (Path(out_dir) if out_dir else Path("runs") / f"{cfg.name}-{stamp}").resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
     torch.manual_seed(cfg.seed)

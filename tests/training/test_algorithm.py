@@ -145,8 +145,11 @@ def test_set_module_weights_reaches_learner_and_env_runner(ray_local):
     try:
         source = module_spec("attacker_sac", {"hidden": 16}).build()
         set_module_weights(algo, "attacker", source.state_dict())
-        for module in (algo.learner_module("attacker"), algo.env_runner.module["attacker"]):
-            for key, value in source.state_dict().items():
-                assert torch.equal(module.state_dict()[key], value)
+        runner = algo.env_runner.module["attacker"]
+        assert not hasattr(runner, "qf")  # env runners hold inference-only copies
+        for module in (algo.learner_module("attacker"), runner):
+            for key, value in module.state_dict().items():
+                if not key.startswith("target_"):
+                    assert torch.equal(value, source.state_dict()[key])
     finally:
         algo.stop()

@@ -1,6 +1,7 @@
 """`train(config, out)`: metrics, checkpoints with a defender snapshot, evaluate-able output, resume."""
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -27,10 +28,12 @@ def rows(run_dir):
         return list(csv.DictReader(f))
 
 
-def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path):
-    run_dir = train(write(tmp_path / "a.yaml", CONFIG), tmp_path / "run")
+def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a relative --out, as from the command line
+    run_dir = train(write(tmp_path / "a.yaml", CONFIG), Path("run"))
+    assert run_dir == tmp_path / "run"
     first = rows(run_dir)
-    assert [int(r["env_steps"]) for r in first] == [0, 1000]
+    assert [int(r["env_steps"]) for r in first] == [0, 500, 1000]
     assert all(0 <= float(r["success_rate"]) <= 1 and 0 <= float(r["mean_theta"]) <= 1 for r in first)
     assert int(first[-1]["updates"]) > 0 and first[-1]["qf_loss"] != ""
     assert any((run_dir / "tb").iterdir())
@@ -46,6 +49,6 @@ def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path):
     # Resume: same directory, a longer budget; steps and updates continue from the checkpoint.
     train(write(tmp_path / "b.yaml", {**CONFIG, "total_steps": 2000}), run_dir)
     resumed = rows(run_dir)
-    assert [int(r["env_steps"]) for r in resumed] == [0, 1000, 2000]
+    assert [int(r["env_steps"]) for r in resumed] == [0, 500, 1000, 1500, 2000]
     assert int(resumed[-1]["updates"]) > int(first[-1]["updates"])
     assert float(resumed[-1]["agility_low"]) == 2.25  # curriculum: last stage, mean 2.75
