@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import fcntl
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 from alembic import command
@@ -46,10 +48,28 @@ def alembic_config() -> Config:
     return config
 
 
+@contextmanager
+def _file_lock(path: str):
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _sqlite_migration_lock(url: URL):
+    """SQLite has no advisory locks: a lock file beside the database serialises migrators
+    (a job creating its league while `league status` opens it would otherwise race)."""
+    if url.get_backend_name() != "sqlite" or url.database in (None, "", ":memory:"):
+        return nullcontext()
+    return _file_lock(f"{url.database}.migrate-lock")
+
+
 def upgrade(engine: Engine, revision: str = "head") -> None:
     """Run Alembic migrations up to `revision` on `engine`, in one transaction."""
     config = alembic_config()
-    with engine.begin() as connection:
+    with _sqlite_migration_lock(engine.url), engine.begin() as connection:
         if connection.dialect.name == "postgresql":
             connection.execute(text("SELECT pg_advisory_xact_lock(:id)"), {"id": _MIGRATION_LOCK})
         config.attributes["connection"] = connection

@@ -37,3 +37,23 @@ def test_opening_again_keeps_the_data(database_url):
     with again() as session:
         assert session.execute(text("SELECT name FROM leagues")).scalars().all() == ["kept"]
     again.kw["bind"].dispose()
+
+
+def _open(url: str) -> None:
+    from arboids.league.storage import open_database
+
+    open_database(url)
+
+
+def test_processes_opening_a_new_sqlite_league_at_once_all_succeed(tmp_path):
+    # A job creating its league while `league status` opens it: both migrate the same file.
+    import multiprocessing
+
+    url = f"sqlite:///{tmp_path / 'league.db'}"
+    context = multiprocessing.get_context("spawn")
+    workers = [context.Process(target=_open, args=(url,)) for _ in range(4)]
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join(60)
+    assert [worker.exitcode for worker in workers] == [0, 0, 0, 0]
