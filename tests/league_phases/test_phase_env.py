@@ -63,3 +63,20 @@ def test_same_seed_same_opponent_sequence(random_attacker):
         env = make_env(random_attacker, mode="uniform")
         picks.append([play_episode(env, seed=s)["opponent"] for s in range(6)])
     assert picks[0] == picks[1]
+
+
+def test_training_against_an_ensemble_draws_by_its_weights(random_attacker):
+    env = PhaseEnv({"n_defenders": 2, "league": {
+        "learner": "defender", "mode": "ensemble", "ensemble": {"apf": 3.0, "random": 1.0},
+        "opponents": [{"name": "apf", "kind": "apf", "path": None},
+                      {"name": "random", "kind": "attacker_sac", "path": random_attacker}]}})
+    assert env.opponents.summary()["apf"]["probability"] == pytest.approx(0.75)
+    picks = [env.opponents.pick(np.random.default_rng(seed)) for seed in range(400)]
+    assert 0.65 < picks.count("apf") / len(picks) < 0.85
+
+
+def test_an_ensemble_member_outside_the_pool_is_refused(random_attacker):
+    with pytest.raises(ValueError, match="ghost"):
+        PhaseEnv({"n_defenders": 2, "league": {
+            "learner": "defender", "mode": "ensemble", "ensemble": {"apf": 1.0, "ghost": 1.0},
+            "opponents": [{"name": "apf", "kind": "apf", "path": None}]}})
