@@ -100,10 +100,8 @@ def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
 
 
 def _run_league(handle: service.LeagueHandle, job: str | None) -> None:
-    from .phases import run_league
-
     from .api.schemas import ratings_public
-    from .phases import plot_progress
+    from .phases import plot_progress, run_league
 
     with service.running_job(handle, job) as report:
         run_league(handle, report)

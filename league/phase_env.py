@@ -8,8 +8,8 @@ against that opponent is recorded (PFSP) and the outcome counted (the league's p
 from __future__ import annotations
 
 import numpy as np
-
 from arboids.envs.outcomes import OUTCOME_NAMES, Outcome
+
 from arboids.training.env import ATTACKER, DefenseMultiAgentEnv
 
 from .opponents import FrozenOpponents

@@ -20,7 +20,6 @@ from __future__ import annotations
 import csv
 import json
 import shutil
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from tqdm import tqdm
 
 from . import service
 from .phase_env import PhaseEnv
-from .service import LeagueHandle
+from .service import LeagueHandle, Progress
 
 LEARNERS_DIR = "learners"
 POINTER_FILE = "latest.json"
@@ -36,8 +35,6 @@ PROGRESS_FILE = "phases.csv"
 PROBES_DIR = "probes"
 PROGRESS_COLUMNS = ["phase", "side", "phase_steps", "episodes", "defender_success", "capture",
                     "breach", "collision", "timeout", "passed"]
-
-Progress = Callable[[float, str], None]
 
 
 def learner_kind(league: LeagueHandle, side: str) -> str:
@@ -64,9 +61,9 @@ def build_phase_algorithm(league: LeagueHandle, side: str, steps: int, opponents
 
     mode overrides the league's opponent sampling mode (the exploit probe has one opponent).
     """
+    from arboids.policies.kinds import module_spec
     from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 
-    from arboids.policies.kinds import module_spec
     from arboids.training.algorithm import build_config
 
     cfg = league.config.train_config(steps)

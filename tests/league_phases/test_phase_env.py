@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from arboids.envs.observations import A_BOIDS
 from arboids.league.phase_env import PhaseEnv
 from arboids.policies.kinds import module_spec

@@ -12,11 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from tiny_league import tiny_config
-
 from arboids.envs import EnvConfig, core
 from arboids.league import phases, service
 from arboids.policies.snapshot import controller_for
+from tiny_league import tiny_config
 
 
 def digest(directory: Path) -> dict[str, str]:

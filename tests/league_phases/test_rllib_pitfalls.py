@@ -9,11 +9,10 @@
 
 import pytest
 import torch
-from tiny_league import tiny_config
-
 from arboids.league import phases, service
 from arboids.policies.kinds import module_spec
 from arboids.policies.snapshot import save_snapshot
+from tiny_league import tiny_config
 
 
 @pytest.fixture
@@ -36,7 +35,8 @@ def test_env_runners_play_a_new_member_with_its_snapshot_weights_from_the_first_
 
         def opponent_weights(runner):
             env = runner.env.envs[0].unwrapped
-            return {k: v.clone() for k, v in env.opponents._controllers["imported-attacker"].module.state_dict().items()}
+            module = env.opponents._controllers["imported-attacker"].module
+            return {k: v.clone() for k, v in module.state_dict().items()}
 
         for weights in algo.env_runner_group.foreach_env_runner(opponent_weights, local_env_runner=True):
             assert weights.keys() <= on_disk.keys()
@@ -49,8 +49,8 @@ def test_env_runners_play_a_new_member_with_its_snapshot_weights_from_the_first_
 
 def test_a_snapshot_does_not_follow_the_learner_after_it_is_taken(league):
     phase = service.next_phase(league)
-    algo, cfg = phases.build_phase_algorithm(league, "defender", 2000, phases.opponents_of(league, "defender"),
-                                             seed_offset=0)
+    algo, cfg = phases.build_phase_algorithm(league, "defender", 2000,
+                                             phases.opponents_of(league, "defender"), seed_offset=0)
     try:
         algo.train()
         name = phases._snapshot(league, algo, cfg, "defender", phase.index, 1000, {}, final=False)
