@@ -5,6 +5,7 @@
     run_dir/tb/                         TensorBoard (charts/..., losses/...)
     run_dir/checkpoints/step_#########/ algorithm/ (RLlib state + replay + counters)
                                         defender/  (snapshot: module.pt + meta.json)
+    run_dir/best/                       snapshot of the best-evaluated defender so far
 An existing run directory is resumed from its latest checkpoint: step count, replay buffer,
 weights, optimizers, curriculum stage and the evaluation schedule continue where they stopped
 (raise `total_steps` to train further). Evaluation happens at step 0 (the untrained policy,
@@ -14,6 +15,7 @@ i.e. roughly its prior) and then every `evaluation.every_steps`.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import shutil
 import time
@@ -33,6 +35,7 @@ from .config import TrainConfig, load_config
 from .evaluation import evaluate
 
 KEEP_CHECKPOINTS = 2
+BEST_DIR = "best"
 CSV_FIELDS = ["env_steps", "updates", "wall_s", "agility_low", "agility_high", "success_rate",
               "capture", "timeout", "breach", "collision", "passed", "mean_theta", "qf_loss",
               "policy_loss", "alpha_value"]
@@ -52,6 +55,22 @@ def save_checkpoint(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path) -> Path:
     for old in sorted((run_dir / CHECKPOINTS_DIR).glob("step_*"))[:-KEEP_CHECKPOINTS]:
         shutil.rmtree(old)
     return directory
+
+
+def best_success(run_dir: Path) -> float:
+    """Evaluation success of the run's best snapshot so far (-1 before the first)."""
+    meta = run_dir / BEST_DIR / "meta.json"
+    return float(json.loads(meta.read_text())["success_rate"]) if meta.is_file() else -1.0
+
+
+def save_best(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path, success_rate: float) -> None:
+    """Replace run_dir/best/ with the current defender (staged, then renamed into place)."""
+    staging = run_dir / f".{BEST_DIR}.staging"
+    shutil.rmtree(staging, ignore_errors=True)
+    save_snapshot(algo.learner_module("defender"), cfg.defender, cfg.model.model_dump(), staging,
+                  env_steps=algo.env_steps, success_rate=success_rate)
+    shutil.rmtree(run_dir / BEST_DIR, ignore_errors=True)
+    staging.rename(run_dir / BEST_DIR)
 
 
 def _losses(result: dict) -> dict:
@@ -118,6 +137,8 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
                        "wall_s": round(time.monotonic() - start, 1), "agility_low": low,
                        "agility_high": high, **result, **losses})
             bar.set_postfix(success=f"{result['success_rate']:.2f}")
+            if result["success_rate"] > best_success(run_dir):  # checkpoints keep only the latest
+                save_best(algo, cfg, run_dir, result["success_rate"])
             next_eval += eval_every
         if algo.env_steps >= cfg.total_steps or time.monotonic() >= deadline:
             break

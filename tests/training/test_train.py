@@ -1,6 +1,7 @@
 """`train(config, out)`: metrics, checkpoints with a defender snapshot, evaluate-able output, resume."""
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -52,3 +53,9 @@ def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path, monke
     assert [int(r["env_steps"]) for r in resumed] == [0, 500, 1000, 1500, 2000]
     assert int(resumed[-1]["updates"]) > int(first[-1]["updates"])
     assert float(resumed[-1]["agility_low"]) == 2.25  # curriculum: last stage, mean 2.75
+
+    # The best-evaluated defender is kept apart from the rotating checkpoints.
+    best = json.loads((run_dir / "best" / "meta.json").read_text())
+    successes = [float(r["success_rate"]) for r in resumed]
+    assert best["success_rate"] == max(successes)
+    assert best["env_steps"] == int(resumed[successes.index(max(successes))]["env_steps"])
