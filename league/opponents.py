@@ -12,7 +12,6 @@ these training episodes, by the env that played them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -32,11 +31,12 @@ class Opponent:
 class FrozenOpponents:
     """Draws an opponent per episode, plays it, and keeps the learner's win rate against it."""
 
-    def __init__(self, opponents: list[dict], mode: str = "uniform", weighting: str = "hard",
+    def __init__(self, opponents: list[dict], role: str, mode: str = "uniform", weighting: str = "hard",
                  k: float = 2.0, window: int = 100, ensemble: dict[str, float] | None = None,
                  win_history: dict[str, list[bool]] | None = None):
         if not opponents:
             raise ValueError("a league phase needs at least one frozen opponent")
+        self.role = role  # the side the opponents play
         self.members = {o["name"]: Opponent(**o) for o in opponents}
         self.tracker = WinRateTracker(window=window)
         for name, results in (win_history or {}).items():
@@ -59,10 +59,10 @@ class FrozenOpponents:
     def act(self, name: str, obs: np.ndarray) -> np.ndarray:
         """Executed actions of opponent `name` for a batch of its observations."""
         if name not in self._controllers:
-            from arboids.policies.snapshot import controller_for
+            from .evaluation import build_controller
 
             member = self.members[name]
-            self._controllers[name] = controller_for(member.kind, Path(member.path) if member.path else None)
+            self._controllers[name] = build_controller(member.kind, member.path, self.role)
         return self._controllers[name](obs)
 
     def record(self, name: str, learner_won: bool) -> None:

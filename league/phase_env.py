@@ -8,13 +8,11 @@ against that opponent is recorded (PFSP) and the outcome counted (the league's p
 from __future__ import annotations
 
 import numpy as np
-from arboids.envs.outcomes import OUTCOME_NAMES, Outcome
+from arboids.envs.outcomes import OUTCOME_NAMES, defenders_win
 
 from arboids.training.env import ATTACKER, DefenseMultiAgentEnv
 
 from .opponents import FrozenOpponents
-
-DEFENDER_WINS = {OUTCOME_NAMES[Outcome.CAPTURE], OUTCOME_NAMES[Outcome.TIMEOUT]}
 
 
 class PhaseEnv(DefenseMultiAgentEnv):
@@ -25,7 +23,8 @@ class PhaseEnv(DefenseMultiAgentEnv):
         league = dict(config.pop("league"))
         super().__init__(config)
         self.learner_side = league.pop("learner")
-        self.opponents = FrozenOpponents(**league)
+        frozen_role = "attacker" if self.learner_side == "defender" else "defender"
+        self.opponents = FrozenOpponents(role=frozen_role, **league)
         learners = self.defenders if self.learner_side == "defender" else [ATTACKER]
         self.possible_agents = list(learners)
         self.agents = list(learners)
@@ -57,7 +56,7 @@ class PhaseEnv(DefenseMultiAgentEnv):
         if terminateds["__all__"] or truncateds["__all__"]:
             outcome = infos[ATTACKER]["outcome"]
             self._outcome_counts[outcome] = self._outcome_counts.get(outcome, 0) + 1
-            defenders_won = outcome in DEFENDER_WINS
+            defenders_won = bool(defenders_win(OUTCOME_NAMES.index(outcome)))
             self.opponents.record(self.opponent, defenders_won == (self.learner_side == "defender"))
         for info in infos.values():
             info["opponent"] = self.opponent

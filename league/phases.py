@@ -139,14 +139,13 @@ def _append_progress(league: LeagueHandle, row: dict) -> None:
 def _snapshot(league: LeagueHandle, algo, cfg, side: str, phase_index: int, phase_steps: int,
               history: dict, final: bool) -> str:
     """Checkpoint the learner, move the pointer, then add the learner to the pool."""
-    learners = league.directory / LEARNERS_DIR / side
+    from .storage.files import atomic_directory
+
     name = f"{side}-p{phase_index}-{phase_steps}"
-    checkpoint = learners / f"{name}"
-    staging = learners / f".{name}.staging"
-    shutil.rmtree(staging, ignore_errors=True)
-    algo.save_to_path(str(staging.resolve()))
-    shutil.rmtree(checkpoint, ignore_errors=True)
-    staging.rename(checkpoint)
+    checkpoint = league.directory / LEARNERS_DIR / side / name
+    shutil.rmtree(checkpoint, ignore_errors=True)  # left by a crash before the pointer moved
+    with atomic_directory(checkpoint) as staging:
+        algo.save_to_path(str(staging.resolve()))
     previous = Pointer.read(league, side)
     Pointer(str(checkpoint.resolve()), phase_index, phase_steps, name, history).write(league, side)
     if previous is not None and previous.checkpoint != str(checkpoint.resolve()):
