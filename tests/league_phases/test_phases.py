@@ -97,10 +97,13 @@ def test_kill_during_a_phase_then_resume_loses_nothing(ray_local, tmp_path):
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and job.poll() is None:
             time.sleep(1)
-            if (tmp_path / "crash" / "league.yaml").is_file():
-                league = league or service.open_league(tmp_path, "crash")
-                if any(m.name == "defender-p0-1000" for m in service.pool(league)):
-                    break
+            if league is None and (tmp_path / "crash" / "league.yaml").is_file():
+                try:
+                    league = service.open_league(tmp_path, "crash")
+                except service.NotFound:  # the config is written before the league's rows
+                    continue
+            if league is not None and any(m.name == "defender-p0-1000" for m in service.pool(league)):
+                break
         assert job.poll() is None, "the job ended before it could be killed"
     finally:
         os.killpg(job.pid, signal.SIGKILL)  # the job and everything it started
