@@ -1,11 +1,13 @@
-# Sized for the 2-core CPU dev box (see docs/benchmarks.md for the measurements): the paper's
-# protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up, one update
-# per 4 env steps, and a 60-minute wall-clock bound.
+# Sized for the 2-core CPU dev box (measurements: docs/benchmarks.md, docs/results.md): the
+# paper's protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up,
+# one update per 4 env steps, 4 vectorised envs (1.6x the env steps per second of one), and a
+# 60-minute wall-clock bound. theta gets its own, slower optimizer that starts after 25k env
+# steps: at the actor's rate it saturates at 0 or 1 on the untrained critic's sign.
 name: quick
 seed: 0
 defender: arboids
 attacker: apf
-total_steps: 300000
+total_steps: 500000
 time_limit_minutes: 60
 env:
   n_defenders: 3
@@ -15,8 +17,10 @@ sac:
   actor_lr: 3.0e-4
   critic_lr: 3.0e-4
   alpha_lr: 3.0e-4
+  theta_lr: 3.0e-5
+  theta_delay_steps: 25000
   batch_size: 256
-  buffer_size: 300000
+  buffer_size: 500000
   warmup_steps: 5000
   updates_per_step: 0.25
 curriculum:
@@ -26,5 +30,6 @@ evaluation:
   episodes: 200
   agility: 2.0
 runners:
+  envs_per_runner: 4
   rollout_fragment_length: 8
   checkpoint_every_steps: 25000

@@ -6,9 +6,10 @@ The actor's decision features give a tanh-squashed Gaussian a_DRL; the adapter e
 [a_DRL, a_Boids] with FC(H/4), concatenates the decision features and maps them with one layer
 to theta = 0.5 tanh(.) + 0.5 in [0, 1]. theta is part of the stored action Box(3), so the twin
 critics score (s, a_DRL, theta) and theta learns through the critic's gradient in the actor
-loss (the adapter's weights sit in `pi`, under the actor optimizer). The entropy term covers
-a_DRL only: `policy` returns the log-probability of a_DRL alone. Exploration adds
-N(0, theta_noise) to theta and clips to [0, 1], during training only.
+loss. The adapter's weights sit in `pi`, under the actor's optimizer unless the training
+config gives them their own (`theta_parameters`, `arboids.training.algorithm.LeagueSACLearner`).
+The entropy term covers a_DRL only: `policy` returns the log-probability of a_DRL alone.
+Exploration adds N(0, theta_noise) to theta and clips to [0, 1], during training only.
 
 The adapter's output bias starts at atanh(2 theta_init - 1), so an untrained ARBoids starts
 near the Boids prior (theta ~ theta_init, default 0.1) rather than at an even blend with a
@@ -54,6 +55,10 @@ class ARBoidsModule(SACModule):
     def build_head(self, hidden: int) -> nn.Module:
         return ARBoidsHead(hidden, self.settings["log_std_min"], self.settings["log_std_max"],
                            self.settings["theta_init"])
+
+    def theta_parameters(self) -> list[nn.Parameter]:
+        """The adapter's weights (the learner may give them their own optimizer)."""
+        return [*self.pi.adapter_in.parameters(), *self.pi.adapter_out.parameters()]
 
     def policy(self, obs: torch.Tensor, sample: bool, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
         features = self.pi_encoder(obs)

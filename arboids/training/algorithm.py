@@ -20,10 +20,12 @@ snapshot's state into a module on the learner and every env runner (for frozen o
 - `updates_per_step` gradient updates per sampled env step (fractions carried over);
 - a random warm-up of `warmup_steps` env steps (uniform stored actions) before learning;
 - the agility curriculum pushed to every env runner's envs whenever its range changes.
-The learner is RLlib's `SACTorchLearner` with two changes (`LeagueSACLearner`): scripted modules
-get no optimizers (the torch learner treats every nn.Module as trainable), and only trained
-modules get the soft target update after each step (the stock learner updates every module's
-targets, which costs time and nudges a frozen module's targets by float rounding). The target
+The learner is RLlib's `SACTorchLearner` with four changes (`LeagueSACLearner`): scripted
+modules get no optimizers (the torch learner treats every nn.Module as trainable); ARBoids' theta
+adapter may get its own optimizer (`sac.theta_lr`, `sac.theta_delay_steps`); one backward pass
+per update instead of one per optimizer; and only trained modules get the soft target update
+after each step (the stock learner updates every module's targets, which costs time and nudges
+a frozen module's targets by float rounding). The target
 update runs every gradient step (SAC's default `target_network_update_freq=0`).
 `get_state` / `set_state` add the counters and the replay buffers, so a checkpoint written
 with `save_to_path` resumes the step count, buffer, weights, optimizers and curriculum.
@@ -36,6 +38,7 @@ from typing import Literal
 import torch
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
+from ray.rllib.core import ALL_MODULES
 from ray.rllib.core.learner.learner import Learner
 from ray.rllib.core.learner.utils import update_target_network
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
@@ -66,6 +69,54 @@ def agent_to_module(agent_id: str, episode=None, **kwargs) -> str:
 class LeagueSACLearner(SACTorchLearner):
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)
+
+    def configure_optimizers_for_module(self, module_id, config=None) -> None:
+        """SAC's four Adam optimizers (as the stock learner: "qf", "qf_twin", "policy", "alpha"),
+        plus "theta" for ARBoids' adapter when `sac.theta_lr` or `sac.theta_delay_steps` is set.
+
+        Adam moves every parameter by about one learning rate per step whatever the gradient's
+        size, so at the actor's rate theta runs to 0 or 1 within ~1k updates, on the sign of an
+        untrained critic. `theta_lr` slows the adapter, and `theta_delay_steps` holds it still
+        (lr 0) until that many env steps have been sampled, so the critic learns first.
+        """
+        module = self._module[module_id]
+        sac = TrainConfig.model_validate(self.config.arboids_train_config).sac
+        separate_theta = hasattr(module, "theta_parameters") and (
+            sac.theta_lr is not None or sac.theta_delay_steps > 0)
+        theta = list(module.theta_parameters()) if separate_theta else []
+        actor = [p for p in self.get_parameters(module.pi_encoder) + self.get_parameters(module.pi)
+                 if all(p is not q for q in theta)]
+        groups = {
+            "qf": (self.get_parameters(module.qf_encoder) + self.get_parameters(module.qf),
+                   config.critic_lr),
+            "qf_twin": (self.get_parameters(module.qf_twin_encoder) + self.get_parameters(module.qf_twin),
+                        config.critic_lr),
+            "policy": (actor, config.actor_lr),
+            "alpha": ([self.curr_log_alpha[module_id]], config.alpha_lr),
+        }
+        if theta:
+            lr = config.actor_lr if sac.theta_lr is None else sac.theta_lr
+            delay = sac.theta_delay_steps
+            groups["theta"] = (theta, [[0, 0.0], [delay, 0.0], [delay + 1, lr]] if delay else lr)
+        for name, (params, lr_or_schedule) in groups.items():
+            self.register_optimizer(module_id=module_id, optimizer_name=name,
+                                    optimizer=torch.optim.Adam(params, eps=1e-7), params=params,
+                                    lr_or_lr_schedule=lr_or_schedule)
+
+    def compute_gradients(self, loss_per_module, **kwargs):
+        """One backward pass of each module's total loss, where the stock learner runs one per
+        optimizer (four per module, the graph retained in between).
+
+        The SAC losses touch disjoint parameters (the critics' target is detached, `q_curr` is
+        built with the critics frozen, alpha enters the actor loss detached and the alpha loss
+        sees only log-alpha), so the summed loss gives every optimizer the same gradients.
+        """
+        self._temp_losses.clear()
+        for module_id in set(loss_per_module) - {ALL_MODULES}:
+            for _, optimizer in self.get_optimizers_for_module(module_id):
+                optimizer.zero_grad(set_to_none=True)
+            loss_per_module[module_id].backward()
+        return {pid: p.grad for pid, p in self._params.items() if p.grad is not None}
 
     def after_gradient_based_update(self, *, timesteps) -> None:
         Learner.after_gradient_based_update(self, timesteps=timesteps)

@@ -33,9 +33,14 @@ class ModelSettings(_Section):
 
 
 class SACSettings(_Section):
-    actor_lr: float = Field(1e-4, gt=0, description="Actor (and theta adapter) learning rate.")
+    actor_lr: float = Field(1e-4, gt=0, description="Actor learning rate (and the theta "
+                            "adapter's, unless theta_lr or theta_delay_steps is set).")
     critic_lr: float = Field(1e-4, gt=0, description="Twin-critic learning rate.")
     alpha_lr: float = Field(1e-4, gt=0, description="Entropy-temperature learning rate.")
+    theta_lr: float | None = Field(None, gt=0, description="ARBoids: learning rate of the theta "
+                                   "adapter (its own optimizer); None: actor_lr, as in the paper.")
+    theta_delay_steps: int = Field(0, ge=0, description="ARBoids: env steps before the theta "
+                                   "adapter starts learning (its lr is 0 until then).")
     gamma: float = Field(0.99, gt=0, le=1, description="Discount.")
     tau: float = Field(0.005, gt=0, le=1, description="Polyak factor of the target critics.")
     batch_size: int = Field(4096, ge=1, description="Transitions per gradient update.")

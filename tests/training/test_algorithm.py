@@ -153,3 +153,63 @@ def test_set_module_weights_reaches_learner_and_env_runner(ray_local):
                     assert torch.equal(value, source.state_dict()[key])
     finally:
         algo.stop()
+
+
+def test_one_backward_pass_gives_the_stock_learners_gradients(ray_local):
+    from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
+
+    algo = build_algorithm(tiny())
+    try:
+        algo.train()
+        learner = algo.learner_group._learner
+        sample = algo.replays["defender"].sample(16)
+        batch = {"defender": {**{k: torch.as_tensor(v) for k, v in sample.items()},
+                              "weights": torch.ones(16), "n_step": torch.ones(16)}}
+        losses = learner.compute_losses(fwd_out=learner.module.forward_train(batch), batch=batch)
+        stock = {k: g.clone() for k, g in SACTorchLearner.compute_gradients(learner, losses).items()}
+        ours = learner.compute_gradients(losses)  # same graph (the stock passes retain it)
+        assert set(ours) == set(stock) == set(learner._params)  # every trained parameter, log-alpha too
+        for key, grad in stock.items():
+            torch.testing.assert_close(ours[key], grad)
+        assert any(grad.abs().sum() > 0 for grad in ours.values())
+    finally:
+        algo.stop()
+
+
+def test_theta_adapter_waits_for_its_delay_then_learns_at_its_own_rate(ray_local):
+    algo = build_algorithm(tiny(sac={**TINY["sac"], "theta_lr": 3e-5, "theta_delay_steps": 300}))
+    try:
+        learner = algo.learner_group._learner
+        optimizers = dict(learner.get_optimizers_for_module("defender"))
+        module = algo.learner_module("defender")
+        theta_ids = {id(p) for p in module.theta_parameters()}
+        assert {id(p) for p in optimizers["theta"].param_groups[0]["params"]} == theta_ids
+        assert not theta_ids & {id(p) for p in optimizers["policy"].param_groups[0]["params"]}
+
+        def adapter():
+            return [p.detach().clone() for p in module.theta_parameters()]
+
+        start, actor_start = adapter(), weights(module.pi.gaussian)
+        algo.train()  # 200 env steps, under the delay: the actor learns, the adapter waits
+        assert algo.updates > 0 and algo.env_steps < 300
+        assert changed(actor_start, weights(module.pi.gaussian))
+        assert all(torch.equal(a, b) for a, b in zip(start, adapter()))
+        assert optimizers["theta"].param_groups[0]["lr"] == 0.0
+        while algo.env_steps < 600:
+            algo.train()
+        assert optimizers["theta"].param_groups[0]["lr"] == pytest.approx(3e-5)
+        assert optimizers["policy"].param_groups[0]["lr"] == pytest.approx(TrainConfig().sac.actor_lr)
+        assert not all(torch.equal(a, b) for a, b in zip(start, adapter()))
+    finally:
+        algo.stop()
+
+
+def test_without_theta_settings_the_adapter_learns_with_the_actor(ray_local):
+    algo = build_algorithm(tiny())
+    try:
+        optimizers = dict(algo.learner_group._learner.get_optimizers_for_module("defender"))
+        assert set(optimizers) == {"qf", "qf_twin", "policy", "alpha"}
+        policy_ids = {id(p) for p in optimizers["policy"].param_groups[0]["params"]}
+        assert {id(p) for p in algo.learner_module("defender").theta_parameters()} <= policy_ids
+    finally:
+        algo.stop()
