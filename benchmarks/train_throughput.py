@@ -146,11 +146,18 @@ def main() -> None:
     parser.add_argument("--config", type=Path, default=Path("configs/quick.yaml"))
     parser.add_argument("--seconds", type=float, default=60.0, help="timed seconds per pipeline")
     parser.add_argument("--stock-step", action="store_true")
+    parser.add_argument("--envs", type=int, default=None,
+                        help="vectorised envs per runner (default: the config's runners.envs_per_runner)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     cfg = load_config(args.config)
     # Both pipelines start learning after one batch of transitions.
     cfg = cfg.model_copy(update={"sac": cfg.sac.model_copy(update={"warmup_steps": 0})})
+    if args.envs is not None:
+        if args.envs < 1:
+            parser.error(f"--envs must be at least 1, got {args.envs}")
+        runners = cfg.runners.model_copy(update={"envs_per_runner": args.envs})
+        cfg = cfg.model_copy(update={"runners": runners})
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.runners.torch_threads)  # both pipelines (LeagueSAC sets it too)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
