@@ -2,7 +2,8 @@
 # paper's protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up,
 # one update per 4 env steps, 4 vectorised envs (1.6x the env steps per second of one), and a
 # 60-minute wall-clock bound. theta gets its own, slower optimizer that starts after 25k env
-# steps: at the actor's rate it saturates at 0 or 1 on the untrained critic's sign.
+# steps, and its gradient trains the adapter only: at the actor's rate, or through the shared
+# trunk, it saturates at 0 or 1 on the untrained critic's sign (docs/results.md).
 name: quick
 seed: 0
 defender: arboids
@@ -13,6 +14,7 @@ env:
   n_defenders: 3
 model:
   hidden: 128
+  theta_detached: true
 sac:
   actor_lr: 3.0e-4
   critic_lr: 3.0e-4

@@ -9,7 +9,10 @@ critics score (s, a_DRL, theta) and theta learns through the critic's gradient i
 loss. The adapter's weights sit in `pi`, under the actor's optimizer unless the training
 config gives them their own (`theta_parameters`, `arboids.training.algorithm.LeagueSACLearner`).
 The entropy term covers a_DRL only: `policy` returns the log-probability of a_DRL alone.
-Exploration adds N(0, theta_noise) to theta and clips to [0, 1], during training only.
+Exploration adds N(0, theta_noise) to theta and clips to [0, 1], during training only. With
+`theta_detached` the adapter reads the decision features and a_DRL without passing theta's
+gradient back into them: otherwise the shared trunk, at the actor's rate, moves theta even while
+the adapter itself is held still.
 
 The adapter's output bias starts at atanh(2 theta_init - 1), so an untrained ARBoids starts
 near the Boids prior (theta ~ theta_init, default 0.1) rather than at an even blend with a
@@ -63,7 +66,10 @@ class ARBoidsModule(SACModule):
     def policy(self, obs: torch.Tensor, sample: bool, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
         features = self.pi_encoder(obs)
         a_drl, logp = self.pi.gaussian(features, sample)
-        theta = self.pi.theta(features, a_drl, obs[..., A_BOIDS])
+        if self.settings["theta_detached"]:  # theta's gradient then trains the adapter alone
+            theta = self.pi.theta(features.detach(), a_drl.detach(), obs[..., A_BOIDS])
+        else:
+            theta = self.pi.theta(features, a_drl, obs[..., A_BOIDS])
         if explore:
             theta = (theta + self.settings["theta_noise"] * torch.randn_like(theta)).clamp(0.0, 1.0)
         return torch.cat([a_drl, theta], -1), logp

@@ -30,6 +30,8 @@ class ModelSettings(_Section):
     theta_noise: float = Field(0.1, ge=0, description="ARBoids: std of the exploration noise on theta.")
     theta_init: float = Field(0.1, gt=0, lt=1, description="ARBoids: theta of the untrained adapter "
                               "(its output bias), so training starts near the Boids prior.")
+    theta_detached: bool = Field(False, description="ARBoids: theta's gradient trains the adapter "
+                                 "only, not the shared actor trunk or a_DRL (paper: not said).")
 
 
 class SACSettings(_Section):

@@ -131,3 +131,16 @@ def test_theta_learns_through_the_critic_toward_the_better_action(better):
         assert end > start + 0.2 and end > 0.8
     else:
         assert end < start - 0.2 and end < 0.2
+
+
+@pytest.mark.parametrize("detached", [False, True])
+def test_detached_theta_sends_its_gradient_to_the_adapter_only(detached):
+    module = module_spec("arboids", {**MODEL, "theta_detached": detached}).build()
+    obs = observations("arboids", 3, batch=8)
+    stored, _ = module.policy(obs, sample=False, explore=False)
+    stored[:, 2].sum().backward()
+    adapter = {id(p) for p in module.theta_parameters()}
+    trunk = [p for p in module.pi_encoder.parameters()] + [p for p in module.pi.gaussian.parameters()]
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in module.theta_parameters())
+    trunk_grad = sum(p.grad.abs().sum().item() for p in trunk if p.grad is not None and id(p) not in adapter)
+    assert (trunk_grad == 0) == detached
