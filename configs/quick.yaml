@@ -1,9 +1,14 @@
 # Sized for the 2-core CPU dev box (measurements: docs/benchmarks.md, docs/results.md): the
 # paper's protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up,
 # one update per 4 env steps, 4 vectorised envs (1.6x the env steps per second of one), and a
-# 60-minute wall-clock bound. theta gets its own, slower optimizer that starts after 25k env
-# steps, and its gradient trains the adapter only: at the actor's rate, or through the shared
-# trunk, it saturates at 0 or 1 on the untrained critic's sign (docs/results.md).
+# 60-minute wall-clock bound.
+# - theta gets its own, slower optimizer that starts after 25k env steps, and its gradient
+#   trains the adapter only: at the actor's rate, or through the shared trunk, it saturates at
+#   0 or 1 on the untrained critic's sign.
+# - The formation reward is off (the paper's ablation switch). It is negative on most steps
+#   (about -0.5), so with gamma 0.99 a collision (-50, episode over) is worth about as much as
+#   carrying on; RP trained with it peaked at 76% and then lost it to collisions (11 -> 57 of
+#   200) within 40k steps.
 name: quick
 seed: 0
 defender: arboids
@@ -12,6 +17,7 @@ total_steps: 500000
 time_limit_minutes: 60
 env:
   n_defenders: 3
+  formation_reward: false
 model:
   hidden: 128
   theta_detached: true
