@@ -5,10 +5,11 @@
 # - theta gets its own, slower optimizer that starts after 25k env steps, and its gradient
 #   trains the adapter only: at the actor's rate, or through the shared trunk, it saturates at
 #   0 or 1 on the untrained critic's sign.
-# - The formation reward is off (the paper's ablation switch). It is negative on most steps
-#   (about -0.5), so with gamma 0.99 a collision (-50, episode over) is worth about as much as
-#   carrying on; RP trained with it peaked at 76% and then lost it to collisions (11 -> 57 of
-#   200) within 40k steps.
+# - The formation reward is off (the paper's ablation switch). Under Boids vs APF it is
+#   negative on every step (mean -0.66), and in 39% of visited states the discounted formation
+#   reward still to come is below a collision's -50 (benchmarks/reward_scale.py): colliding
+#   pays. RP trained with it peaked at 76% and then lost it to collisions (11 -> 57 of 200)
+#   within 40k steps.
 name: quick
 seed: 0
 defender: arboids
