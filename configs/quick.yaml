@@ -2,9 +2,10 @@
 # paper's protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up,
 # one update per 4 env steps, 4 vectorised envs (1.6x the env steps per second of one), and a
 # 60-minute wall-clock bound.
-# - theta gets its own, slower optimizer that starts after 25k env steps, and its gradient
-#   trains the adapter only: at the actor's rate, or through the shared trunk, it saturates at
-#   0 or 1 on the untrained critic's sign.
+# - theta starts at 0.9 and is held there for 100k env steps, so that a_DRL learns as a whole
+#   policy first; then it learns with its own, slower optimizer (3e-5), its gradient training
+#   the adapter only. Started near 0, or released early, theta falls to 0 while a_DRL is still
+#   worse than Boids, and theta = 0 absorbs: a_DRL then no longer changes what is executed.
 # - The formation reward is off (the paper's ablation switch). Under Boids vs APF it is
 #   negative on every step (mean -0.66), and in 39% of visited states the discounted formation
 #   reward still to come is below a collision's -50 (benchmarks/reward_scale.py): colliding
@@ -22,12 +23,13 @@ env:
 model:
   hidden: 128
   theta_detached: true
+  theta_init: 0.9
 sac:
   actor_lr: 3.0e-4
   critic_lr: 3.0e-4
   alpha_lr: 3.0e-4
   theta_lr: 3.0e-5
-  theta_delay_steps: 25000
+  theta_delay_steps: 100000
   batch_size: 256
   buffer_size: 500000
   warmup_steps: 5000
