@@ -40,6 +40,20 @@ def agility_sweep(controller, episodes: int, seed: int, n_defenders: int = 3) ->
         episodes, seed, batch=episodes)) for agility in AGILITIES}
 
 
+def summarize(rows: list[dict], threshold: float = 0.8, tail_minutes: float = 30.0) -> dict:
+    """Peak, first evaluation at or above `threshold`, and the mean over the last minutes."""
+    peak = max(rows, key=lambda r: r["success_rate"])
+    first = next((r for r in rows if r["success_rate"] >= threshold), None)
+    end = rows[-1]["wall_s"]
+    tail = [r["success_rate"] for r in rows if r["wall_s"] >= end - 60 * tail_minutes]
+    return {"peak": peak["success_rate"], "peak_steps": int(peak["env_steps"]),
+            "peak_min": peak["wall_s"] / 60,
+            "first_min": first["wall_s"] / 60 if first else None,
+            "first_steps": int(first["env_steps"]) if first else None,
+            "tail_mean": sum(tail) / len(tail), "end_steps": int(rows[-1]["env_steps"]),
+            "end_min": end / 60}
+
+
 def plot_curves(curves: dict[str, list[dict]], boids: float, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
     for ax, (key, scale, label) in zip(axes, (("wall_s", 60.0, "wall-clock minutes"),
@@ -72,6 +86,12 @@ def main() -> None:
         print(f"## {name}: env_steps success_rate mean_theta wall_s")
         for r in rows:
             print(f"{int(r['env_steps'])} {r['success_rate']:.3f} {r['mean_theta']:.3f} {r['wall_s']:.0f}")
+    print("| run | peak (env steps, min) | first >= 0.8 (env steps, min) | mean, last 30 min | end |")
+    for name, rows in curves.items():
+        m = summarize(rows)
+        first = "never" if m["first_min"] is None else f"{m['first_steps'] // 1000}k, {m['first_min']:.1f}"
+        print(f"| {name} | {m['peak']:.3f} ({m['peak_steps'] // 1000}k, {m['peak_min']:.1f}) | {first} | "
+              f"{m['tail_mean']:.3f} | {m['end_steps'] // 1000}k, {m['end_min']:.1f} min |")
     if args.figure:
         boids = OutcomeCounts.from_outcomes(play(
             EnvConfig(n_defenders=3, agility=2.0), SCRIPTED_DEFENDERS["boids"], SCRIPTED_ATTACKERS["apf"],
