@@ -84,8 +84,9 @@ class LeagueSACLearner(SACTorchLearner):
         separate_theta = hasattr(module, "theta_parameters") and (
             sac.theta_lr is not None or sac.theta_delay_steps > 0)
         theta = list(module.theta_parameters()) if separate_theta else []
+        theta_ids = {id(p) for p in theta}
         actor = [p for p in self.get_parameters(module.pi_encoder) + self.get_parameters(module.pi)
-                 if all(p is not q for q in theta)]
+                 if id(p) not in theta_ids]
         groups = {
             "qf": (self.get_parameters(module.qf_encoder) + self.get_parameters(module.qf),
                    config.critic_lr),

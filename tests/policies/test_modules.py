@@ -139,8 +139,7 @@ def test_detached_theta_sends_its_gradient_to_the_adapter_only(detached):
     obs = observations("arboids", 3, batch=8)
     stored, _ = module.policy(obs, sample=False, explore=False)
     stored[:, 2].sum().backward()
-    adapter = {id(p) for p in module.theta_parameters()}
-    trunk = [p for p in module.pi_encoder.parameters()] + [p for p in module.pi.gaussian.parameters()]
+    trunk = [*module.pi_encoder.parameters(), *module.pi.gaussian.parameters()]
     assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in module.theta_parameters())
-    trunk_grad = sum(p.grad.abs().sum().item() for p in trunk if p.grad is not None and id(p) not in adapter)
+    trunk_grad = sum(p.grad.abs().sum().item() for p in trunk if p.grad is not None)
     assert (trunk_grad == 0) == detached
