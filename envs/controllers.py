@@ -8,9 +8,9 @@ The shared `force_to_thrust` turns a force into propeller thrusts for a boat of 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .dynamics import TAU_MAX, TAU_MIN
+from .jit import kernel
 
 K_SEP, K_ALI, K_COH, K_ATT = 10.0, 0.1, 0.1, 0.5
 NEIGHBOUR_RADIUS = 15.0
@@ -28,7 +28,7 @@ TURN_GAIN = 0.75
 EPS = 1e-9
 
 
-@njit(cache=True)
+@kernel
 def force_to_thrust(fx, fy, psi, agility):
     """Steer along force (fx, fy): (left, right) thrust (N) within the boat's limits."""
     norm = max(np.hypot(fx, fy), EPS)
@@ -42,7 +42,7 @@ def force_to_thrust(fx, fy, psi, agility):
     return left, right
 
 
-@njit(cache=True)
+@kernel
 def boids_forces(x, y, vel_x, vel_y, attacker_x, attacker_y, paper_form, forces):
     """Weighted Boids forces on each defender of one environment, written into `forces`.
 
@@ -91,7 +91,7 @@ def boids_forces(x, y, vel_x, vel_y, attacker_x, attacker_y, paper_form, forces)
         forces[i, 3, 0], forces[i, 3, 1] = K_ATT * (attacker_x - x[i]), K_ATT * (attacker_y - y[i])
 
 
-@njit(cache=True)
+@kernel
 def apf_force(attacker_x, attacker_y, defender_x, defender_y, noise_x, noise_y):
     """Artificial-potential-field force on the attacker of one environment.
 

@@ -9,7 +9,8 @@ numba: a loop over boats there costs what one numpy operation costs, at any batc
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .jit import kernel
 
 DT = 0.05  # integration step (s)
 SUBSTEPS = 4  # per 0.2-s action
@@ -40,13 +41,13 @@ def thrust_from_action(action: np.ndarray, agility) -> np.ndarray:
     return np.clip(thrust, agility * TAU_MIN, agility * TAU_MAX)
 
 
-@njit(cache=True)
+@kernel
 def action_from_thrust(thrust, agility):
     """Inverse of `thrust_from_action` on the boat's thrust range (scalars or arrays)."""
     return (thrust / agility - 250.0) / 750.0
 
 
-@njit(cache=True)
+@kernel
 def accelerations(u, v, r, ug, vg, rg, thrust_l, thrust_r):
     """(u', v', r') for relative velocity (u, v, r) and ground velocity (ug, vg, rg), body axes."""
     tau_x = thrust_l + thrust_r
@@ -65,7 +66,7 @@ def accelerations(u, v, r, ug, vg, rg, thrust_l, thrust_r):
     )
 
 
-@njit(cache=True)
+@kernel
 def integrate(x, y, psi, u, v, r, current_x, current_y, current_r, thrust_l, thrust_r):
     """Advance every boat by one action (four explicit-Euler substeps) under constant thrust.
 
@@ -95,7 +96,7 @@ def integrate(x, y, psi, u, v, r, current_x, current_y, current_r, thrust_l, thr
     return x, y, psi, u, v, r
 
 
-@njit(cache=True)
+@kernel
 def wrap_angle(angle):
     """Wrap to [-pi, pi)."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi

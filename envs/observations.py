@@ -15,10 +15,10 @@ The Boids forces are the weighted ones the Boids controller sums.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .controllers import apf_force, boids_forces, force_to_thrust
 from .dynamics import action_from_thrust, wrap_angle
+from .jit import kernel
 
 S_AT = slice(0, 6)
 S_BOIDS = slice(6, 14)
@@ -41,7 +41,7 @@ def n_teammates(obs_dim: int) -> int:
     return (obs_dim - S_D_START) // 2
 
 
-@njit(cache=True)
+@kernel
 def defender_observations(x, y, psi, vel_x, vel_y, s_at_noise, noise_distance, noise_bearing,
                           paper_form):
     """(B, n, 14 + 2(n-1)) float32 observations of the n defenders of every environment.
@@ -87,7 +87,7 @@ def defender_observations(x, y, psi, vel_x, vel_y, s_at_noise, noise_distance, n
     return obs
 
 
-@njit(cache=True)
+@kernel
 def attacker_observations(x, y, psi, agility, apf_noise_x, apf_noise_y):
     """(B, 10) float32 attacker observations; x, y, psi: (B, N) with the attacker last."""
     batch, n = x.shape[0], x.shape[1] - 1

@@ -9,7 +9,8 @@ from __future__ import annotations
 from enum import IntEnum
 
 import numpy as np
-from numba import njit
+
+from .jit import kernel
 
 TARGET_RADIUS = 15.0
 CAPTURE_RADIUS = 5.0
@@ -29,7 +30,7 @@ OUTCOME_NAMES = [o.name.lower() for o in Outcome]
 _BREACH, _COLLISION, _CAPTURE, _PASSED, _TIMEOUT = 1, 2, 3, 4, 5  # compiled-code copies
 
 
-@njit(cache=True)
+@kernel
 def judge(x, y, t, horizon, release_rule):
     """Outcome code (B,) and which defenders collided (B, n), for the state after a step.
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .jit import kernel
 from .outcomes import _BREACH, _CAPTURE, _PASSED, CAPTURE_RADIUS
 
 EPS = 1e-9
@@ -16,7 +16,7 @@ COLLISION_PENALTY = -50.0
 ATTACKER_SENSING = 15.0
 
 
-@njit(cache=True)
+@kernel
 def defender_rewards(outcome, collided, x, y):
     """(main, formation, collision), each (B, n), for the state after a step.
 
@@ -53,7 +53,7 @@ def defender_rewards(outcome, collided, x, y):
     return main, formation, collision
 
 
-@njit(cache=True)
+@kernel
 def attacker_reward(outcome, x, y, psi):
     """Release attacker reward (B,): proximity penalty, heading bonus, range penalty, terminal."""
     batch, n = x.shape[0], x.shape[1] - 1
