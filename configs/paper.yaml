@@ -5,7 +5,7 @@
 name: paper
 seed: 0
 defender: arboids
-attacker: apf
+opponents: {apf: 1.0}   # the frozen attacker pool (an ensemble when it has several members)
 total_steps: 1000000
 env:
   n_defenders: 3
@@ -42,9 +42,9 @@ evaluation:
   episodes: 200
   agility: 2.0
   seed: 12345
+checkpoint_every_steps: 50000
 runners:
-  num_env_runners: 0
-  envs_per_runner: 1
-  rollout_fragment_length: 8
-  checkpoint_every_steps: 50000
+  envs_per_runner: 64
+  rollout_fragment_length: 1
   torch_threads: 1
+  device: auto   # the learner runs on a GPU when torch sees one

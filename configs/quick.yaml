@@ -1,6 +1,6 @@
 # Sized for the 2-core CPU dev box (measurements: docs/benchmarks.md, docs/results.md): the
 # paper's protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up,
-# one update per 4 env steps, 4 vectorised envs (1.6x the env steps per second of one), and a
+# one update per 4 env steps, 64 episodes advanced at once by the batched env runner, and a
 # 60-minute wall-clock bound.
 # - theta starts at 0.9 and is held there for 100k env steps, so that a_DRL learns as a whole
 #   policy first; then it learns with its own, slower optimizer (3e-5), its gradient training
@@ -14,7 +14,7 @@
 name: quick
 seed: 0
 defender: arboids
-attacker: apf
+opponents: {apf: 1.0}   # the frozen attacker pool (an ensemble when it has several members)
 total_steps: 500000
 time_limit_minutes: 60
 env:
@@ -40,7 +40,7 @@ evaluation:
   every_steps: 5000
   episodes: 200
   agility: 2.0
+checkpoint_every_steps: 25000
 runners:
-  envs_per_runner: 4
-  rollout_fragment_length: 8
-  checkpoint_every_steps: 25000
+  envs_per_runner: 64
+  rollout_fragment_length: 1

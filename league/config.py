@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from arboids.envs.config import EnvConfig
@@ -21,20 +22,23 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
-    ValidationError,
-    field_validator,
     model_validator,
 )
 
-if TYPE_CHECKING:
-    from arboids.training.config import TrainConfig
+from arboids.training.config import TrainingSettings
 
 NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
 LEAGUE_FILE = "league.yaml"  # the config copy kept inside the league directory
 DATABASE_FILE = "league.db"
 
 Side = Literal["defender", "attacker"]
-LEAGUE_OWNED_TRAINING_KEYS = {"env", "total_steps", "attacker"}
+
+# Upper bounds. Counts and seeds are stored in 32-bit integer columns (PostgreSQL's INTEGER), and
+# round r of a cell is stored under seed + r, so seeds stay far enough below 2**31 for every round.
+MAX_INTEGER = 2**31 - 1  # any integer anywhere in a league config
+MAX_ENV_STEPS = 1_000_000_000
+MAX_EPISODES = 1_000_000
+MAX_SEED = 2**30
 
 
 def _valid_name(value: str) -> str:
@@ -56,9 +60,10 @@ class PhaseConfig(_Section):
     """One phase: `side` learns for `env_steps`, the other side is frozen."""
 
     side: Side = Field(description="Which side trains in this phase.")
-    env_steps: int = Field(gt=0, description="Environment steps the learner takes in this phase.")
+    env_steps: int = Field(gt=0, le=MAX_ENV_STEPS,
+                           description="Environment steps the learner takes in this phase.")
     snapshot_every: int | None = Field(
-        None, gt=0,
+        None, gt=0, le=MAX_ENV_STEPS,
         description="Also snapshot the learner every this many steps inside the phase "
         "(the end of a phase is always snapshotted).",
     )
@@ -79,9 +84,10 @@ class SamplingConfig(_Section):
         "attacker ensemble's mixing weights.")
     weighting: Literal["hard", "var"] = Field(
         "hard", description="PFSP weighting: hard (1-p)^k or var p(1-p), p = learner win rate.")
-    k: float = Field(2.0, gt=0, description="Exponent of the hard PFSP weighting.")
+    k: float = Field(2.0, gt=0, le=100, description="Exponent of the hard PFSP weighting.")
     window: int = Field(
-        100, gt=0, description="Recent training episodes per opponent behind the win rate p.")
+        100, gt=0, le=MAX_EPISODES,
+        description="Recent training episodes per opponent behind the win rate p.")
     ensemble: Name | None = Field(None, description="Ensemble name, required by mode=ensemble.")
 
     @model_validator(mode="after")
@@ -94,9 +100,11 @@ class SamplingConfig(_Section):
 class EvaluationConfig(_Section):
     """Cross-play matrix evaluation: the same seeds for every cell."""
 
-    episodes_per_cell: int = Field(100, gt=0, description="Episodes per matrix cell per round.")
-    seed: int = Field(0, ge=0, description="Base seed; round r of a cell plays seed + r.")
-    batch: int = Field(1024, gt=0, description="Episodes simulated at once by one task.")
+    episodes_per_cell: int = Field(100, gt=0, le=MAX_EPISODES,
+                                   description="Episodes per matrix cell per round.")
+    seed: int = Field(0, ge=0, le=MAX_SEED,
+                      description="Base seed; round r of a cell plays seed + r.")
+    batch: int = Field(1024, gt=0, le=65_536, description="Episodes simulated at once by one task.")
 
 
 class LeagueConfig(_Section):
@@ -111,34 +119,15 @@ class LeagueConfig(_Section):
     phases: list[PhaseConfig] = Field(min_length=1, description="Phases, run in order.")
     sampling: SamplingConfig = Field(default_factory=SamplingConfig)
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
-    training: dict[str, Any] = Field(
-        default_factory=dict, description="Training settings: any section of "
-        "`arboids.training.config.TrainConfig` except the ones the league owns (env, "
-        "total_steps, attacker).")
+    training: TrainingSettings = Field(
+        default_factory=TrainingSettings, description="How each learner trains: the same "
+        "typed section `arboids train` reads (seed, defender, model, sac, curriculum, "
+        "runners). The league owns the env, the step budgets (phases) and the opponents.")
 
-    @field_validator("training")
-    @classmethod
-    def _valid_training(cls, value: dict[str, Any]) -> dict[str, Any]:
-        # Imported here: the training package is only needed once a config has a training part.
-        from arboids.training.config import TrainConfig
-
-        owned = sorted(LEAGUE_OWNED_TRAINING_KEYS & value.keys())
-        if owned:
-            raise ValueError(f"training.{owned[0]} is set by the league (env, phases), not here")
-        try:
-            TrainConfig.model_validate(value)
-        except ValidationError as error:
-            problems = "; ".join(
-                f"training.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
-            raise ValueError(problems) from None
-        return value
-
-    def train_config(self, total_steps: int) -> TrainConfig:
-        """The training settings of one phase of `total_steps` env steps."""
-        from arboids.training.config import TrainConfig
-
-        return TrainConfig.model_validate(
-            {**self.training, "env": self.env, "total_steps": total_steps})
+    def learner_steps(self, side: Side) -> int:
+        """Env steps a learner of `side` takes over the whole league: the span of its
+        curriculum, which runs on across that learner's phases."""
+        return sum(phase.env_steps for phase in self.phases if phase.side == side)
 
     @property
     def directory(self) -> Path:
@@ -158,10 +147,52 @@ class LeagueConfig(_Section):
         return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
 
 
+class ConfigError(ValueError):
+    """A config file that cannot be read, is not YAML, or holds something no field accepts."""
+
+
+def plain_value_problems(data: Any, where: str = "") -> list[str]:
+    """What in a config document no field should take: non-finite numbers (NaN, .inf, 1e400),
+    integers beyond MAX_INTEGER, and text that cannot be written back as UTF-8 (a lone
+    surrogate). Checked over the whole document, the env and training sections included."""
+    if isinstance(data, dict):
+        return [problem for key, value in data.items()
+                for problem in (plain_value_problems(key, where) +
+                                plain_value_problems(value, f"{where}{key}."))]
+    if isinstance(data, list):
+        return [problem for index, value in enumerate(data)
+                for problem in plain_value_problems(value, f"{where}{index}.")]
+    field = where.rstrip(".") or "the document"
+    if isinstance(data, float) and not math.isfinite(data):
+        return [f"{field}: {data} is not a finite number"]
+    if isinstance(data, int) and not isinstance(data, bool) and abs(data) > MAX_INTEGER:
+        return [f"{field}: integers must be at most {MAX_INTEGER:,} in size"]
+    if isinstance(data, str):
+        try:
+            data.encode("utf-8")
+        except UnicodeEncodeError:
+            return [f"{field}: the text is not valid Unicode (a lone surrogate)"]
+    return []
+
+
 def load_league_config(path: str | Path) -> LeagueConfig:
-    """Read and validate a league YAML file; raises `pydantic.ValidationError` naming the field."""
-    with open(path, encoding="utf-8") as handle:
-        data = yaml.safe_load(handle)
+    """Read and validate a league YAML file.
+
+    Raises `ConfigError` for a file that cannot be read or parsed, is not a mapping, or holds a
+    value no field takes, and `pydantic.ValidationError` (naming the field) for a bad field.
+    """
+    try:
+        with open(path, encoding="utf-8") as handle:
+            data = yaml.safe_load(handle)
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path}: cannot read it ({getattr(error, 'strerror', None) or error})") \
+            from None
+    except yaml.YAMLError as error:  # malformed, or a tag safe_load refuses (!!python/object)
+        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: a league config must be a mapping, got {type(data).__name__}")
+        raise ConfigError(f"{path}: a league config must be a mapping, got "
+                          f"{'an empty file' if data is None else type(data).__name__}")
+    problems = plain_value_problems(data)
+    if problems:
+        raise ConfigError(f"{path}: {'; '.join(problems)}")
     return LeagueConfig.model_validate(data)

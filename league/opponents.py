@@ -39,9 +39,7 @@ class FrozenOpponents:
         self.role = role  # the side the opponents play
         self.members = {o["name"]: Opponent(**o) for o in opponents}
         self.tracker = WinRateTracker(window=window)
-        for name, results in (win_history or {}).items():
-            for won in results[-window:]:
-                self.tracker.record(name, won)
+        self.restore_history(win_history or {})
         if mode == "ensemble":
             mix = Ensemble.from_weights("training", ensemble or {})
             unknown = sorted(set(mix.members) - set(self.members))
@@ -67,6 +65,14 @@ class FrozenOpponents:
 
     def record(self, name: str, learner_won: bool) -> None:
         self.tracker.record(name, learner_won)
+
+    def restore_history(self, history: dict[str, list[bool]]) -> None:
+        """Replace the win history of the pool's members (others are dropped)."""
+        self.tracker.clear()
+        for name, results in history.items():
+            if name in self.members:
+                for won in results[-self.tracker.window:]:
+                    self.tracker.record(name, won)
 
     def win_history(self) -> dict[str, list[bool]]:
         """The recent results per opponent, to carry over to the next phase of this learner."""

@@ -3,11 +3,13 @@
     run_league(league)            every phase not completed yet, then the matrix and ratings
     run_exploit(league, name, N)  a fresh attacker trained against one frozen defender
 
-In a phase one side learns with RLlib SAC (`arboids.training.build_config`); the other side is
-frozen and lives inside the env (`opponents.FrozenOpponents`): each episode draws its opponent
-from the frozen side's pool. A learner keeps its own weights, optimiser, alpha and replay
-across phases: its RLlib checkpoint lives in `learners/<side>/`, and `latest.json` there says
-which checkpoint is the newest complete one. Writing order at a snapshot, so that a killed job
+In a phase one side learns on the training engine (`arboids.training.build_algorithm`, the same
+one `arboids train` uses); the other side is frozen and plays inside the batched env runner
+(`opponents.FrozenOpponents`): each episode draws its opponent from the frozen side's pool.
+A learner keeps its own weights, optimiser, alpha, replay and curriculum across phases (its
+curriculum spans all of its phases: `LeagueConfig.learner_steps`): its RLlib checkpoint lives
+in `learners/<side>/`, and `latest.json` there names the newest complete one, relative to the
+league directory. Writing order at a snapshot, so that a killed job
 resumes without losing or duplicating anything:
     1. the learner checkpoint (staged, then renamed into place),
     2. latest.json (atomic replace),
@@ -26,7 +28,6 @@ from pathlib import Path
 from tqdm import tqdm
 
 from . import service
-from .phase_env import PhaseEnv
 from .service import LeagueHandle, Progress
 
 LEARNERS_DIR = "learners"
@@ -38,7 +39,9 @@ PROGRESS_COLUMNS = ["phase", "side", "phase_steps", "episodes", "defender_succes
 
 
 def learner_kind(league: LeagueHandle, side: str) -> str:
-    return league.config.train_config(1).defender if side == "defender" else "attacker_sac"
+    from arboids.training.algorithm import learner_kind as kind_of
+
+    return kind_of(league.config.training, side)
 
 
 def frozen_side(side: str) -> str:
@@ -54,41 +57,37 @@ def opponents_of(league: LeagueHandle, side: str, names: list[str] | None = None
              "path": None if m.path is None else str(league.path_of(m).resolve())} for m in members]
 
 
-def build_phase_algorithm(league: LeagueHandle, side: str, steps: int, opponents: list[dict],
-                          seed_offset: int, win_history: dict | None = None,
-                          mode: str | None = None):
-    """RLlib SAC whose only agents are the learner's; the frozen side plays inside the env.
+def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict], seed_offset: int,
+                          win_history: dict | None = None, mode: str | None = None,
+                          total_steps: int | None = None):
+    """The training engine for a learner of `side` against `opponents` (the frozen pool).
 
-    mode overrides the league's opponent sampling mode (the exploit probe has one opponent).
+    The learner's curriculum spans `total_steps`: by default every env step this side takes
+    over the league's phases, so it runs on from phase to phase. `mode` overrides the league's
+    opponent sampling (the exploit probe has one opponent).
     """
-    from arboids.policies.kinds import module_spec
-    from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+    from arboids.training.algorithm import build_algorithm
 
-    from arboids.training.algorithm import build_config
-
-    cfg = league.config.train_config(steps)
-    cfg = cfg.model_copy(update={"seed": cfg.seed + seed_offset})
-    kind = learner_kind(league, side)
-    sampling = league.config.sampling
+    config = league.config
+    settings = config.training.model_copy(update={"seed": config.training.seed + seed_offset})
+    sampling = config.sampling
     mode = mode or sampling.mode
-    ensemble = None
-    if mode == "ensemble":
-        ensemble = service.get_ensemble(league, sampling.ensemble).mixture()
-    env_config = {**cfg.env.model_dump(mode="json"), "league": {
-        "learner": side, "opponents": opponents, "mode": mode,
-        "weighting": sampling.weighting, "k": sampling.k, "window": sampling.window,
-        "ensemble": ensemble, "win_history": win_history or {}}}
-    config = build_config(cfg, **{side: kind}, train_side=side)
-    config.environment(PhaseEnv, env_config=env_config)
-    config.multi_agent(policies={side}, policies_to_train=[side])
-    config.rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={
-        side: module_spec(kind, cfg.model.model_dump(), cfg.env.n_defenders)}))
-    return config.build_algo(), cfg
+    ensemble = service.get_ensemble(league, sampling.ensemble).mixture() if mode == "ensemble" else None
+    return build_algorithm(
+        settings, env=config.env, side=side,
+        total_steps=total_steps or config.learner_steps(side), opponents=opponents,
+        sampling={"mode": mode, "weighting": sampling.weighting, "k": sampling.k,
+                  "window": sampling.window, "ensemble": ensemble},
+        win_history=win_history)
 
 
 @dataclass
 class Pointer:
-    """Where a learner resumes: its newest complete checkpoint and the phase progress in it."""
+    """Where a learner resumes: its newest complete checkpoint and the phase progress in it.
+
+    `checkpoint` is relative to the league directory, so a moved or copied league resumes
+    from its own files; a pointer that leads outside the league is refused.
+    """
 
     checkpoint: str
     phase: int
@@ -107,23 +106,20 @@ class Pointer:
         path = league.directory / LEARNERS_DIR / side / POINTER_FILE
         atomic_write_text(path, json.dumps(self.__dict__, indent=2))
 
+    def checkpoint_path(self, league: LeagueHandle) -> Path:
+        """The checkpoint directory, inside the league directory."""
+        root = league.directory.resolve()
+        path = (root / self.checkpoint).resolve()
+        if not path.is_relative_to(root) or path == root:
+            raise service.LeagueError(f"{POINTER_FILE} of this league points outside it "
+                                      f"({self.checkpoint!r}); refusing to use it")
+        return path
+
 
 def collect_training_outcomes(algo) -> tuple[dict, dict]:
-    """Outcome counts since the last call and the win history, from every env runner's envs."""
-
-    def read(runner):
-        envs = [env.unwrapped for env in runner.env.envs]
-        return [(env.take_outcome_counts(), env.opponents.win_history()) for env in envs]
-
-    counts: dict[str, int] = {}
-    history: dict[str, list] = {}
-    for per_runner in algo.env_runner_group.foreach_env_runner(read, local_env_runner=True):
-        for env_counts, env_history in per_runner:
-            for key, value in env_counts.items():
-                counts[key] = counts.get(key, 0) + value
-            for name, results in env_history.items():
-                history.setdefault(name, []).extend(results)
-    return counts, history
+    """Outcome counts since the last call and the win history, from the env runner."""
+    runner = algo.env_runner
+    return runner.take_outcome_counts(), runner.opponents.win_history()
 
 
 def _append_progress(league: LeagueHandle, row: dict) -> None:
@@ -136,7 +132,7 @@ def _append_progress(league: LeagueHandle, row: dict) -> None:
         writer.writerow(row)
 
 
-def _snapshot(league: LeagueHandle, algo, cfg, side: str, phase_index: int, phase_steps: int,
+def _snapshot(league: LeagueHandle, algo, side: str, phase_index: int, phase_steps: int,
               history: dict, final: bool) -> str:
     """Checkpoint the learner, move the pointer, then add the learner to the pool."""
     from .storage.files import atomic_directory
@@ -147,14 +143,15 @@ def _snapshot(league: LeagueHandle, algo, cfg, side: str, phase_index: int, phas
     with atomic_directory(checkpoint) as staging:
         algo.save_to_path(str(staging.resolve()))
     previous = Pointer.read(league, side)
-    Pointer(str(checkpoint.resolve()), phase_index, phase_steps, name, history).write(league, side)
-    if previous is not None and previous.checkpoint != str(checkpoint.resolve()):
-        shutil.rmtree(previous.checkpoint, ignore_errors=True)  # only the newest is kept
-    _register(league, algo, cfg, side, phase_index, phase_steps, name, final)
+    relative = checkpoint.relative_to(league.directory).as_posix()
+    Pointer(relative, phase_index, phase_steps, name, history).write(league, side)
+    if previous is not None and previous.checkpoint != relative:
+        shutil.rmtree(previous.checkpoint_path(league), ignore_errors=True)  # only the newest is kept
+    _register(league, algo, side, phase_index, phase_steps, name, final)
     return name
 
 
-def _register(league: LeagueHandle, algo, cfg, side: str, phase_index: int, phase_steps: int,
+def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_steps: int,
               name: str, final: bool) -> None:
     from arboids.policies.snapshot import save_snapshot
 
@@ -165,10 +162,10 @@ def _register(league: LeagueHandle, algo, cfg, side: str, phase_index: int, phas
         pass
     kind = learner_kind(league, side)
     parent = service.latest_snapshot(league, side)
-    module = algo.learner_module(side)
+    module, model = algo.learner_module(), league.config.training.model.model_dump()
     service.register_snapshot(
         league, name=name, side=side, kind=kind,
-        write=lambda directory: save_snapshot(module, kind, cfg.model.model_dump(), directory,
+        write=lambda directory: save_snapshot(module, kind, model, directory,
                                               phase=phase_index, env_steps=algo.env_steps),
         phase=phase_index, env_steps=phase_steps, parent_id=None if parent is None else parent.id,
         completes_phase=final)
@@ -180,15 +177,15 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
     side = phase.side
     pointer = Pointer.read(league, side)
     history = pointer.win_history if pointer else {}
-    algo, cfg = build_phase_algorithm(league, side, plan.env_steps, opponents_of(league, side),
-                                      seed_offset=1000 * phase.index, win_history=history)
+    algo = build_phase_algorithm(league, side, opponents_of(league, side),
+                                 seed_offset=1000 * phase.index, win_history=history)
     try:
         done = 0
         if pointer is not None:
-            algo.restore_from_path(pointer.checkpoint)
+            algo.restore_from_path(str(pointer.checkpoint_path(league)))
             if pointer.phase == phase.index:
                 done = pointer.phase_steps
-                _register(league, algo, cfg, side, phase.index, done, pointer.snapshot,
+                _register(league, algo, side, phase.index, done, pointer.snapshot,
                           final=done >= plan.env_steps)
         if done >= plan.env_steps:
             return
@@ -213,11 +210,12 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
             if progress is not None:
                 progress(min(done / plan.env_steps, 1.0), f"phase {phase.index} ({side}): "
                          f"{done:,}/{plan.env_steps:,} steps")
-            if done >= next_snapshot or done >= plan.env_steps:
-                _snapshot(league, algo, cfg, side, phase.index, min(done, plan.env_steps), history,
-                          final=done >= plan.env_steps)
+            final = done >= plan.env_steps
+            if done >= next_snapshot or final:
+                _snapshot(league, algo, side, phase.index, min(done, plan.env_steps), history,
+                          final=final)
                 next_snapshot += every
-            else:
+            if not final:  # after a mid-phase snapshot too (the final one completes the phase)
                 service.record_phase_progress(league, phase.index, done)
         bar.close()
     finally:
@@ -311,8 +309,8 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int,
         raise service.LeagueError(f"{defender!r} is an attacker; the exploit probe needs a defender")
     if steps < 1:
         raise service.LeagueError(f"steps must be >= 1, got {steps}")
-    algo, cfg = build_phase_algorithm(league, "attacker", steps, opponents_of(league, "attacker", [defender]),
-                                      seed_offset=7919, mode="latest")
+    algo = build_phase_algorithm(league, "attacker", opponents_of(league, "attacker", [defender]),
+                                 seed_offset=7919, mode="latest", total_steps=steps)
     probe = league.directory / PROBES_DIR / f"{defender}-{steps}"
     try:
         with tqdm(total=steps, unit="step", leave=False, desc=f"exploit {defender}") as bar:
@@ -323,8 +321,8 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int,
                     progress(min(algo.env_steps / steps, 1.0) * 0.9, f"training the probe: "
                              f"{algo.env_steps:,}/{steps:,} steps")
         shutil.rmtree(probe, ignore_errors=True)
-        save_snapshot(algo.learner_module("attacker"), "attacker_sac", cfg.model.model_dump(), probe,
-                      probe_of=defender, env_steps=algo.env_steps)
+        save_snapshot(algo.learner_module(), "attacker_sac", league.config.training.model.model_dump(),
+                      probe, probe_of=defender, env_steps=algo.env_steps)
     finally:
         algo.stop()
     path = None if member.path is None else str(league.path_of(member).resolve())

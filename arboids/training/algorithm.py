@@ -1,38 +1,39 @@
-"""The RLlib SAC algorithm that trains one side of the target-defense game.
+"""The RLlib SAC algorithm that trains one learner of the target-defense game.
 
-    algo = build_algorithm(cfg, defender="arboids", attacker="apf", train_side="defender")
+    algo = build_algorithm(settings, env=EnvConfig(), side="defender", total_steps=500_000,
+                           opponents=[{"name": "apf", "kind": "apf", "path": None}])
     algo.train()                      # one RLlib iteration (>= runners.steps_per_iteration env steps)
-    algo.env_steps, algo.updates      # this run's counters (restored with checkpoints)
-    algo.learner_module("defender")   # the learner's module (take snapshots from it)
+    algo.env_steps, algo.updates      # the learner's counters (restored with checkpoints)
+    algo.learner_module()             # the learner's module (take snapshots from it)
 
-`build_algorithm(cfg: TrainConfig, *, defender: str | None = None, attacker: str | None = None,
-train_side: "defender" | "attacker" = "defender") -> LeagueSAC`: RLlib's new API stack with
-two modules, "defender" (all `defender_i` agents share it: parameter sharing) and "attacker";
-`train_side` names the one in `policies_to_train`, the other is frozen. Kinds default to
-`cfg.defender` and `cfg.attacker` (see `arboids.policies.kinds`). `set_module_weights` loads a
-snapshot's state into a module on the learner and every env runner (for frozen opponents).
+This is the one training engine: `arboids train` (one defender against a frozen attacker pool,
+by default APF alone) and every league phase (the learner against the other side's pool) build
+it the same way. Only the learner's module is an RLlib module; the frozen side plays inside the
+batched env runner (`runner.BatchedEnvRunner`), which advances `runners.envs_per_runner`
+episodes at once and hands back flat transitions.
 
-`LeagueSAC` is RLlib's `SAC` with its own `training_step` (RLLIB-NOTES' throughput levers):
-- one flat numpy replay per trained module (`replay.FlatReplay`), filled from the sampled
-  episodes with only the trained module's agents: the frozen side is never replayed, which is
-  what restricting `modules_to_sample` does for the stock buffer;
-- the learner receives a ready `MultiAgentBatch` (no learner connector, no episode objects);
+`LeagueSAC` is RLlib's `SAC` with its own `training_step`:
+- one batched sample (B x rollout_fragment_length env steps) straight into a flat numpy replay
+  (`replay.FlatReplay`): no episode objects, no connectors;
+- the learner receives a ready `MultiAgentBatch` (no learner connector);
 - `updates_per_step` gradient updates per sampled env step (fractions carried over);
 - a random warm-up of `warmup_steps` env steps (uniform stored actions) before learning;
-- the agility curriculum pushed to every env runner's envs whenever its range changes.
-The learner is RLlib's `SACTorchLearner` with four changes (`LeagueSACLearner`): scripted
-modules get no optimizers (the torch learner treats every nn.Module as trainable); ARBoids' theta
+- the agility curriculum of the learner (its env steps over its `total_steps`, which in a
+  league span all of its phases) pushed to the env runner whenever its range changes;
+- wall time split into policy forward, opponent inference, simulator and learner
+  (`algo.seconds`), for the throughput benchmark.
+The learner is RLlib's `SACTorchLearner` with three changes (`LeagueSACLearner`): ARBoids' theta
 adapter may get its own optimizer (`sac.theta_lr`, `sac.theta_delay_steps`); one backward pass
-per update instead of one per optimizer; and only trained modules get the soft target update
-after each step (the stock learner updates every module's targets, which costs time and nudges
-a frozen module's targets by float rounding). The target
-update runs every gradient step (SAC's default `target_network_update_freq=0`).
-`get_state` / `set_state` add the counters and the replay buffers, so a checkpoint written
-with `save_to_path` resumes the step count, buffer, weights, optimizers and curriculum.
+per update instead of one per optimizer; and the soft target update after every step touches
+only the trained module. It runs on a GPU when `runners.device` says so (`learner_device`).
+`get_state` / `set_state` add the counters and the replay, and the env runner's state holds its
+episodes in flight and its generators, so a checkpoint written with `save_to_path` resumes the
+run exactly: step count, buffer, weights, optimizers, curriculum and sampling.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Literal
 
 import torch
@@ -42,7 +43,6 @@ from ray.rllib.core import ALL_MODULES
 from ray.rllib.core.learner.learner import Learner
 from ray.rllib.core.learner.utils import update_target_network
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
-from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
 from ray.rllib.utils.metrics import (
     ENV_RUNNER_RESULTS,
@@ -54,16 +54,29 @@ from ray.rllib.utils.metrics import (
     TIMERS,
 )
 
-from arboids.policies.kinds import SIDES, module_spec
+from arboids.envs.config import EnvConfig
+from arboids.policies.kinds import module_spec
 from arboids.policies.sac import SACModule
 
-from .config import TrainConfig
-from .env import ATTACKER, DefenseMultiAgentEnv
-from .replay import FlatReplay, transitions
+from .config import TrainingSettings, agility_range
+from .replay import FlatReplay, replay_rows
+from .runner import SIDES, BatchedEnvRunner, runner_env_config
+
+Side = Literal["defender", "attacker"]
+ATTACKER_KIND = "attacker_sac"
 
 
-def agent_to_module(agent_id: str, episode=None, **kwargs) -> str:
-    return "attacker" if agent_id == ATTACKER else "defender"
+def learner_kind(settings: TrainingSettings, side: Side) -> str:
+    """The policy kind a learner of `side` trains."""
+    return settings.defender if side == "defender" else ATTACKER_KIND
+
+
+def learner_device(setting: str, cuda_available: bool | None = None) -> str:
+    """"cpu" or "cuda" for `runners.device` ("auto": cuda when torch sees a GPU)."""
+    available = torch.cuda.is_available() if cuda_available is None else cuda_available
+    if setting == "cuda" and not available:
+        raise ValueError("runners.device is 'cuda' but torch sees no GPU; use 'auto' or 'cpu'")
+    return "cuda" if setting == "cuda" or (setting == "auto" and available) else "cpu"
 
 
 class LeagueSACLearner(SACTorchLearner):
@@ -80,7 +93,7 @@ class LeagueSACLearner(SACTorchLearner):
         (lr 0) until that many env steps have been sampled, so the critic learns first.
         """
         module = self._module[module_id]
-        sac = TrainConfig.model_validate(self.config.arboids_train_config).sac
+        sac = TrainingSettings.model_validate(self.config.arboids_train_config["training"]).sac
         separate_theta = hasattr(module, "theta_parameters") and (
             sac.theta_lr is not None or sac.theta_delay_steps > 0)
         theta = list(module.theta_parameters()) if separate_theta else []
@@ -119,6 +132,20 @@ class LeagueSACLearner(SACTorchLearner):
             loss_per_module[module_id].backward()
         return {pid: p.grad for pid, p in self._params.items() if p.grad is not None}
 
+    # RLlib's learner state holds the modules and the optimizers but not SAC's log-alpha (a
+    # learner attribute): without these two, every resume and every new league phase would
+    # restart the entropy temperature at `initial_alpha`.
+    def get_state(self, *args, **kwargs):
+        state = super().get_state(*args, **kwargs)
+        state["log_alpha"] = {mid: float(value.detach()) for mid, value in self.curr_log_alpha.items()}
+        return state
+
+    def set_state(self, state) -> None:
+        super().set_state(state)
+        for module_id, value in state.get("log_alpha", {}).items():
+            with torch.no_grad():  # in place: the alpha optimizer holds this very tensor
+                self.curr_log_alpha[module_id].fill_(value)
+
     def after_gradient_based_update(self, *, timesteps) -> None:
         Learner.after_gradient_based_update(self, timesteps=timesteps)
         for module_id in self.module.keys():
@@ -135,11 +162,12 @@ class LeagueSACConfig(SACConfig):
 
     def __init__(self, algo_class=None):
         super().__init__(algo_class=algo_class or LeagueSAC)
+        # {"training": TrainingSettings, "env": EnvConfig, "side", "total_steps"}, as JSON.
         self.arboids_train_config: dict = {}
 
     def get_multi_rl_module_spec(self, *args, inference_only: bool = False, **kwargs):
         # RLlib leaves user-given per-module specs as they are; mark them inference-only for
-        # the env runners so that those build actors only (no critics, lighter weight sync).
+        # the env runner so that it builds the actor only (no critics, lighter weight sync).
         spec = super().get_multi_rl_module_spec(*args, inference_only=inference_only, **kwargs)
         if inference_only:
             for module_spec_ in spec.rl_module_specs.values():
@@ -153,85 +181,78 @@ class LeagueSAC(SAC):
         return LeagueSACConfig()
 
     def setup(self, config):
-        self.train_config = TrainConfig.model_validate(config.arboids_train_config)
-        torch.set_num_threads(self.train_config.runners.torch_threads)
+        plan = config.arboids_train_config
+        self.settings = TrainingSettings.model_validate(plan["training"])
+        self.env_config = EnvConfig(**plan["env"])
+        self.side: Side = plan["side"]
+        self.total_steps: int = plan["total_steps"]
+        torch.set_num_threads(self.settings.runners.torch_threads)
         super().setup(config)
-        sac = self.train_config.sac
-        self.replays = {mid: FlatReplay(sac.buffer_size, seed=self.train_config.seed)
-                        for mid in self.config.policies_to_train}
+        self.replay = FlatReplay(self.settings.sac.buffer_size, seed=self.settings.seed)
         self.env_steps = 0
         self.updates = 0
+        self.seconds = {"learner": 0.0}
         self._update_debt = 0.0
         self._pushed_runner_settings = None
 
-    def learner_module(self, module_id: str):
-        """The learner's (full, trained) copy of a module."""
-        return self.learner_group._learner.module[module_id]
+    def learner_module(self):
+        """The learner's (full, trained) module."""
+        return self.learner_group._learner.module[self.side]
+
+    def agility_range(self) -> tuple[float, float]:
+        """The curriculum's per-episode agility range at the learner's current step."""
+        return agility_range(self.settings.curriculum, self.env_config, self.env_steps, self.total_steps)
 
     # ---- one training step ------------------------------------------------------------------
     def training_step(self) -> None:
-        sac = self.train_config.sac
+        sac = self.settings.sac
         self._push_runner_settings()
         with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
-            episodes, runner_results = synchronous_parallel_sample(
-                worker_set=self.env_runner_group, concat=True,
-                sample_timeout_s=self.config.sample_timeout_s,
-                _uses_new_env_runners=True, _return_metrics=True,
-            )
-        self.metrics.aggregate(runner_results, key=ENV_RUNNER_RESULTS)
-        steps = sum(episode.env_steps() for episode in episodes)
-        self.env_steps += steps
-        for module_id, replay in self.replays.items():
-            replay.add(transitions(episodes, module_id, sac.bootstrap_truncation))
+            sample = self.env_runner.sample()
+        self.metrics.aggregate([self.env_runner.get_metrics()], key=ENV_RUNNER_RESULTS)
+        self.env_steps += sample.env_steps
+        self.replay.add(replay_rows(sample.transitions, sac.bootstrap_truncation))
 
-        if self.env_steps < sac.warmup_steps or min(map(len, self.replays.values())) < sac.batch_size:
+        if self.env_steps < sac.warmup_steps or len(self.replay) < sac.batch_size:
             return
-        self._update_debt += steps * sac.updates_per_step
+        self._update_debt += sample.env_steps * sac.updates_per_step
         count = int(self._update_debt)
         self._update_debt -= count
+        if not count:
+            return
         with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
+            started = time.perf_counter()
             for _ in range(count):
-                batch = MultiAgentBatch(
-                    {mid: SampleBatch(replay.sample(sac.batch_size)) for mid, replay in self.replays.items()},
-                    env_steps=sac.batch_size,
-                )
+                batch = MultiAgentBatch({self.side: SampleBatch(self.replay.sample(sac.batch_size))},
+                                        env_steps=sac.batch_size)
                 results = self.learner_group.update(
                     batch=batch, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: self.env_steps})
+            self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
+                                               policies=[self.side], inference_only=True)
+            self.seconds["learner"] += time.perf_counter() - started
         self.updates += count
-        if count:
-            for result in results:  # per-sample TD errors only matter to prioritized replay
-                for module_results in result.values():
-                    module_results.pop(TD_ERROR_KEY, None)
-            self.metrics.aggregate(results, key=LEARNER_RESULTS)
-            self.env_runner_group.sync_weights(
-                from_worker_or_learner_group=self.learner_group,
-                policies=list(self.replays), inference_only=True,
-            )
+        for result in results:  # per-sample TD errors only matter to prioritized replay
+            for module_results in result.values():
+                module_results.pop(TD_ERROR_KEY, None)
+        self.metrics.aggregate(results, key=LEARNER_RESULTS)
 
     def _push_runner_settings(self) -> None:
-        """Warm-up exploration and curriculum range on every env runner, when they change."""
-        uniform = self.env_steps < self.train_config.sac.warmup_steps
-        agility = self.train_config.agility_range(self.env_steps)
-        if self._pushed_runner_settings == (uniform, agility):
-            return
-        trained = list(self.replays)
-
-        def apply(runner):
-            for module_id in trained:
-                runner.module[module_id].uniform_exploration = uniform
-            for env in runner.env.envs:
-                env.unwrapped.set_agility(*agility)
-
-        self.env_runner_group.foreach_env_runner(apply, local_env_runner=True)
-        self._pushed_runner_settings = (uniform, agility)
+        """Warm-up exploration and curriculum range on the env runner, when they change."""
+        uniform = self.env_steps < self.settings.sac.warmup_steps
+        agility = self.agility_range()
+        if self._pushed_runner_settings != (uniform, agility):
+            self.env_runner.set_uniform_exploration(uniform)
+            self.env_runner.set_agility(*agility)
+            self._pushed_runner_settings = (uniform, agility)
 
     # ---- checkpoints ------------------------------------------------------------------------
     def get_state(self, *args, **kwargs):
         state = super().get_state(*args, **kwargs)
-        state["arboids"] = {
-            "env_steps": self.env_steps, "updates": self.updates, "update_debt": self._update_debt,
-            "replays": {mid: replay.get_state() for mid, replay in self.replays.items()},
-        }
+        # The process's torch generator drives exploration and the losses' samples: with it
+        # (and the env runner's generators, in its own state) a resumed run continues exactly.
+        state["arboids"] = {"env_steps": self.env_steps, "updates": self.updates,
+                            "update_debt": self._update_debt, "replay": self.replay.get_state(),
+                            "torch_rng": torch.get_rng_state()}
         return state
 
     def set_state(self, state) -> None:
@@ -240,34 +261,40 @@ class LeagueSAC(SAC):
             ours = state["arboids"]
             self.env_steps, self.updates = ours["env_steps"], ours["updates"]
             self._update_debt = ours["update_debt"]
-            for module_id, replay_state in ours["replays"].items():
-                self.replays[module_id].set_state(replay_state)
+            self.replay.set_state(ours["replay"])
+            torch.set_rng_state(ours["torch_rng"])
             self._pushed_runner_settings = None
 
 
-def build_config(cfg: TrainConfig, *, defender: str | None = None, attacker: str | None = None,
-                 train_side: Literal["defender", "attacker"] = "defender") -> LeagueSACConfig:
-    defender, attacker = defender or cfg.defender, attacker or cfg.attacker
-    for side, kind in (("defender", defender), ("attacker", attacker)):
-        if SIDES[kind] != side:
-            raise ValueError(f"{kind!r} is not a {side} policy")
-    model = cfg.model.model_dump()
-    n = cfg.env.n_defenders
-    sac, runners = cfg.sac, cfg.runners
+def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, total_steps: int,
+                 opponents: list[dict], sampling: dict | None = None,
+                 win_history: dict | None = None) -> LeagueSACConfig:
+    """The algorithm config of one learner.
+
+    opponents: the frozen pool, [{"name", "kind", "path"}] (path None for scripted kinds).
+    sampling: how each episode draws its opponent (`FrozenOpponents` keywords: mode,
+    weighting, k, window, ensemble); default uniform over the pool.
+    """
+    if side not in SIDES:
+        raise ValueError(f"side must be one of {SIDES}, got {side!r}")
+    kind = learner_kind(settings, side)
+    sac, runners = settings.sac, settings.runners
+    device = learner_device(runners.device)
     config = (
         LeagueSACConfig()
-        .environment(DefenseMultiAgentEnv, env_config=cfg.env.model_dump(mode="json"),
+        .environment(env_config=runner_env_config(env, side, kind, opponents,
+                                                  sampling or {"mode": "uniform"}, win_history),
                      normalize_actions=False, clip_actions=False)
         .framework("torch")
-        .env_runners(num_env_runners=runners.num_env_runners,
+        .env_runners(env_runner_cls=BatchedEnvRunner, num_env_runners=0,
                      num_envs_per_env_runner=runners.envs_per_runner,
-                     rollout_fragment_length=runners.rollout_fragment_length,
-                     batch_mode="truncate_episodes")
-        .learners(num_learners=0, learner_class=LeagueSACLearner)
-        .multi_agent(policies={"defender", "attacker"}, policy_mapping_fn=agent_to_module,
-                     policies_to_train=[train_side])
+                     rollout_fragment_length=runners.rollout_fragment_length)
+        .learners(num_learners=0, learner_class=LeagueSACLearner,
+                  num_gpus_per_learner=1 if device == "cuda" else 0)
+        .multi_agent(policies={side}, policy_mapping_fn=lambda agent_id, *a, **kw: side,
+                     policies_to_train=[side])
         .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={
-            "defender": module_spec(defender, model, n), "attacker": module_spec(attacker, model, n)}))
+            side: module_spec(kind, settings.model.model_dump(), env.n_defenders)}))
         .training(actor_lr=sac.actor_lr, critic_lr=sac.critic_lr, alpha_lr=sac.alpha_lr,
                   gamma=sac.gamma, tau=sac.tau, initial_alpha=sac.initial_alpha,
                   target_entropy=sac.target_entropy, twin_q=True, n_step=1,
@@ -277,20 +304,16 @@ def build_config(cfg: TrainConfig, *, defender: str | None = None, attacker: str
                   replay_buffer_config={"type": "MultiAgentEpisodeReplayBuffer", "capacity": 1})
         .reporting(min_time_s_per_iteration=0,
                    min_sample_timesteps_per_iteration=runners.steps_per_iteration)
-        .debugging(seed=cfg.seed)
+        .debugging(seed=settings.seed)
     )
-    config.arboids_train_config = cfg.model_dump(mode="json")
+    # A TrainConfig is a TrainingSettings with more fields; the learner reads only these.
+    training = settings.model_dump(mode="json", include=set(TrainingSettings.model_fields))
+    config.arboids_train_config = {"training": training,
+                                   "env": env.model_dump(mode="json"), "side": side,
+                                   "total_steps": total_steps}
     return config
 
 
-def build_algorithm(cfg: TrainConfig, *, defender: str | None = None, attacker: str | None = None,
-                    train_side: Literal["defender", "attacker"] = "defender") -> LeagueSAC:
-    return build_config(cfg, defender=defender, attacker=attacker, train_side=train_side).build_algo()
-
-
-def set_module_weights(algo: LeagueSAC, module_id: str, state: dict) -> None:
-    """Load `state` (e.g. `torch.load` of a snapshot's module.pt) into a module everywhere."""
-    algo.learner_module(module_id).load_state_dict(state, strict=False)
-    weights = {module_id: algo.learner_module(module_id).get_state(inference_only=True)}
-    algo.env_runner_group.foreach_env_runner(
-        lambda runner: runner.module[module_id].set_state(weights[module_id]), local_env_runner=True)
+def build_algorithm(settings: TrainingSettings, **plan) -> LeagueSAC:
+    """`build_config(settings, **plan).build_algo()`."""
+    return build_config(settings, **plan).build_algo()

@@ -1,4 +1,4 @@
-"""The one schema for training runs (`configs/paper.yaml`, `configs/quick.yaml`).
+"""The one schema for training (`configs/paper.yaml`, `configs/quick.yaml`, a league's `training:`).
 
 Every section forbids unknown keys, so a typo or a bad value fails at load time with a message
 that names the field. The `env` section is `arboids.envs.config.EnvConfig` itself; its
@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from arboids.envs.config import EnvConfig
 
@@ -89,38 +89,74 @@ class EvalSettings(_Section):
 
 
 class RunnerSettings(_Section):
-    num_env_runners: int = Field(0, ge=0, description="Remote env runners (0: sample in-process).")
-    envs_per_runner: int = Field(1, ge=1, description="Vectorised envs per env runner.")
-    rollout_fragment_length: int = Field(8, ge=1, description="Env steps per runner per sample call.")
+    """The batched env runner (`arboids.training.runner`) and the training process."""
+
+    envs_per_runner: int = Field(64, ge=1, le=4096, description="B: episodes the env runner "
+                                 "advances at once (one module forward serves all of them).")
+    rollout_fragment_length: int = Field(1, ge=1, le=1000, description="Batched steps per sample "
+                                         "call; each call yields B x this many env steps.")
     steps_per_iteration: int = Field(1000, ge=1, description="Env steps (at least) per "
                                      "`algo.train()` iteration: the trainer's reporting grain.")
-    checkpoint_every_steps: int = Field(50_000, ge=1, description="Env steps between checkpoints.")
-    torch_threads: int = Field(1, ge=1, description="torch intra-op threads of the training "
+    torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads of the training "
                                "process. 1 by default: on the shared 2-core box two threads made "
                                "an update ~10x slower under load (docs/benchmarks.md).")
+    device: Literal["auto", "cpu", "cuda"] = Field(
+        "auto", description="Where the learner runs: auto picks cuda when torch sees a GPU.")
 
 
-class TrainConfig(_Section):
-    name: str = Field("arboids", description="Run name prefix.")
-    seed: int = Field(0, description="Seed of torch, the replay sampler and the env runners.")
-    defender: Literal["arboids", "rp", "sac"] = Field("arboids", description="Policy trained.")
-    attacker: Literal["apf"] = Field("apf", description="Frozen opponent during training.")
-    total_steps: int = Field(1_000_000, ge=1, description="Env steps of training.")
-    time_limit_minutes: float | None = Field(None, gt=0, description="Stop (with a checkpoint) "
-                                             "after this wall time even if steps remain.")
-    env: EnvConfig = Field(default_factory=EnvConfig)
+class TrainingSettings(_Section):
+    """How one learner trains: the section `arboids train` and every league phase share.
+
+    A league config embeds exactly this as its `training:` section; the environment, the step
+    budget and the opponents come from the league (its `env`, `phases` and pool).
+    """
+
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Seed of torch, the replay sampler and "
+                      "the env runner.")
+    defender: Literal["arboids", "rp", "sac"] = Field("arboids", description="Defender policy "
+                                                       "trained.")
     model: ModelSettings = Field(default_factory=ModelSettings)
     sac: SACSettings = Field(default_factory=SACSettings)
     curriculum: CurriculumSettings = Field(default_factory=CurriculumSettings)
-    evaluation: EvalSettings = Field(default_factory=EvalSettings)
     runners: RunnerSettings = Field(default_factory=RunnerSettings)
+
+
+class TrainConfig(TrainingSettings):
+    """`arboids train`: one defender against a frozen pool, evaluated and checkpointed."""
+
+    name: str = Field("arboids", pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
+                      description="Run name prefix.")
+    total_steps: int = Field(1_000_000, ge=1, le=10**10, description="Env steps of training.")
+    time_limit_minutes: float | None = Field(None, gt=0, description="Stop (with a checkpoint) "
+                                             "after this wall time even if steps remain.")
+    checkpoint_every_steps: int = Field(50_000, ge=1, description="Env steps between checkpoints.")
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    opponents: dict[str, float] = Field(
+        default_factory=lambda: {"apf": 1.0}, min_length=1,
+        description="The frozen attacker pool and its mixing weights (an ensemble): each key is "
+        "'apf' or the directory of an attacker snapshot; each episode draws one member.")
+    evaluation: EvalSettings = Field(default_factory=EvalSettings)
+
+    @field_validator("opponents")
+    @classmethod
+    def _positive_weights(cls, value: dict[str, float]) -> dict[str, float]:
+        bad = {name: w for name, w in value.items() if not (0 < w < float("inf"))}
+        if bad:
+            raise ValueError(f"opponent weights must be positive and finite, got {bad}")
+        return value
 
     def agility_range(self, step: int) -> tuple[float, float]:
         """Per-episode agility range at a training step (curriculum or env.agility)."""
-        if not self.curriculum.enabled:
-            return self.env.agility_range
-        mean = self.curriculum.agility_mean(step, self.total_steps)
-        return mean - self.curriculum.half_width, mean + self.curriculum.half_width
+        return agility_range(self.curriculum, self.env, step, self.total_steps)
+
+
+def agility_range(curriculum: CurriculumSettings, env: EnvConfig, step: int,
+                  total_steps: int) -> tuple[float, float]:
+    """The learner's per-episode agility range after `step` of its `total_steps` env steps."""
+    if not curriculum.enabled:
+        return env.agility_range
+    mean = curriculum.agility_mean(step, total_steps)
+    return mean - curriculum.half_width, mean + curriculum.half_width
 
 
 def load_config(path: Path) -> TrainConfig:

@@ -1,20 +1,15 @@
-"""Flat numpy replay per trained module, and the episode -> transition conversion feeding it.
+"""Flat numpy replay of the learner's transitions.
 
 RLlib's episode replay buffer builds Python episode objects for every sampled item (~35 ms a
-batch on this machine, RLLIB-NOTES); this ring buffer samples index arrays and hands the
+batch on this machine, docs/benchmarks.md); this ring buffer samples index arrays and hands the
 learner a ready batch. With parameter sharing every defender's transition lands in the one
 buffer of the shared module.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-
 import numpy as np
 from ray.rllib.core.columns import Columns
-from ray.rllib.env.multi_agent_episode import MultiAgentEpisode
-
-from .env import is_timeout
 
 _FIELDS = (Columns.OBS, Columns.ACTIONS, Columns.REWARDS, Columns.NEXT_OBS, Columns.TERMINATEDS)
 
@@ -71,30 +66,12 @@ class FlatReplay:
                 self.data[key][:self.size] = value
 
 
-def transitions(episodes: Iterable[MultiAgentEpisode], module_id: str,
-                bootstrap_truncation: bool) -> dict[str, np.ndarray]:
-    """Every transition of the agents mapped to `module_id`, stacked.
-
-    The terminal flag is set on the last step of a finished episode unless that end was the
-    time limit and `bootstrap_truncation` is on (read from the env's "outcome" info, since
-    RLlib's MultiAgentEpisode marks every agent terminated once all are done).
-    """
-    parts = {key: [] for key in _FIELDS}
-    for episode in episodes:
-        for agent_id, agent_episode in episode.agent_episodes.items():
-            steps = len(agent_episode)
-            if steps == 0 or episode.module_for(agent_id) != module_id:
-                continue
-            obs = np.asarray(agent_episode.get_observations(slice(0, steps + 1)), np.float32)
-            terminated = np.zeros(steps, np.float32)
-            if agent_episode.is_done:
-                timeout = is_timeout(agent_episode.get_infos(-1))
-                terminated[-1] = 0.0 if (timeout and bootstrap_truncation) else 1.0
-            parts[Columns.OBS].append(obs[:-1])
-            parts[Columns.NEXT_OBS].append(obs[1:])
-            parts[Columns.ACTIONS].append(np.asarray(agent_episode.get_actions(slice(0, steps)), np.float32))
-            parts[Columns.REWARDS].append(np.asarray(agent_episode.get_rewards(slice(0, steps)), np.float32))
-            parts[Columns.TERMINATEDS].append(terminated)
-    if not parts[Columns.REWARDS]:
-        return {key: np.zeros((0,), np.float32) for key in _FIELDS}
-    return {key: np.concatenate(value) for key, value in parts.items()}
+def replay_rows(transitions: dict[str, np.ndarray], bootstrap_truncation: bool) -> dict[str, np.ndarray]:
+    """The env runner's transitions as replay rows: the stored terminal flag is a true end, or
+    a time-limit end when `bootstrap_truncation` is off (the authors' release stores time-outs
+    as terminal)."""
+    done = transitions[Columns.TERMINATEDS]
+    if not bootstrap_truncation:
+        done = done | transitions[Columns.TRUNCATEDS]
+    return {**{key: transitions[key] for key in _FIELDS[:-1]},
+            Columns.TERMINATEDS: done.astype(np.float32)}

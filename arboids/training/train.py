@@ -1,5 +1,9 @@
 """`train(config_path, out_dir)`: the training run behind `arboids train --config FILE [--out DIR]`.
 
+One defender learns against a frozen attacker pool (`opponents`, by default APF alone; any
+attacker snapshots, with mixing weights, form an ensemble), on the same engine as a league
+phase (`algorithm.build_algorithm`).
+
     run_dir/config.yaml                 the validated config of the (latest) invocation
     run_dir/metrics.csv                 one row per evaluation (step, success, outcomes, theta, losses)
     run_dir/tb/                         TensorBoard (charts/..., losses/...)
@@ -28,7 +32,8 @@ from ray.rllib.utils.metrics import LEARNER_RESULTS
 from tensorboardX import SummaryWriter
 from tqdm import tqdm
 
-from arboids.policies.snapshot import CHECKPOINTS_DIR, save_snapshot
+from arboids.policies.kinds import SCRIPTED, SIDES
+from arboids.policies.snapshot import CHECKPOINTS_DIR, read_meta, resolve_snapshot, save_snapshot
 
 from .algorithm import LeagueSAC, build_algorithm
 from .config import TrainConfig, load_config
@@ -42,6 +47,29 @@ CSV_FIELDS = ["env_steps", "updates", "wall_s", "agility_low", "agility_high", "
 LOSS_KEYS = ("qf_loss", "policy_loss", "alpha_value")
 
 
+def opponent_pool(cfg: TrainConfig) -> tuple[list[dict], dict]:
+    """The frozen attackers of `cfg.opponents` and the ensemble sampling over their weights."""
+    members = []
+    for name in cfg.opponents:
+        if name in SCRIPTED:
+            kind, path = name, None
+        else:
+            directory = resolve_snapshot(Path(name).expanduser(), "attacker")
+            kind, path = read_meta(directory)["kind"], str(directory.resolve())
+        if SIDES[kind] != "attacker":
+            raise ValueError(f"opponent {name!r} is a {SIDES[kind]} policy; training opponents "
+                             "are attackers")
+        members.append({"name": name, "kind": kind, "path": path})
+    return members, {"mode": "ensemble", "ensemble": dict(cfg.opponents)}
+
+
+def build_trainer(cfg: TrainConfig) -> LeagueSAC:
+    """The engine for `cfg`: its defender against its opponent pool."""
+    opponents, sampling = opponent_pool(cfg)
+    return build_algorithm(cfg, env=cfg.env, side="defender", total_steps=cfg.total_steps,
+                           opponents=opponents, sampling=sampling)
+
+
 def latest_checkpoint(run_dir: Path) -> Path | None:
     found = sorted((run_dir / CHECKPOINTS_DIR).glob("step_*"))
     return found[-1] if found else None
@@ -50,7 +78,7 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
 def save_checkpoint(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path) -> Path:
     directory = run_dir / CHECKPOINTS_DIR / f"step_{algo.env_steps:09d}"
     algo.save_to_path(directory / "algorithm")
-    save_snapshot(algo.learner_module("defender"), cfg.defender, cfg.model.model_dump(),
+    save_snapshot(algo.learner_module(), cfg.defender, cfg.model.model_dump(),
                   directory / "defender", env_steps=algo.env_steps)
     for old in sorted((run_dir / CHECKPOINTS_DIR).glob("step_*"))[:-KEEP_CHECKPOINTS]:
         shutil.rmtree(old)
@@ -67,7 +95,7 @@ def save_best(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path, success_rate: fl
     """Replace run_dir/best/ with the current defender (staged, then renamed into place)."""
     staging = run_dir / f".{BEST_DIR}.staging"
     shutil.rmtree(staging, ignore_errors=True)
-    save_snapshot(algo.learner_module("defender"), cfg.defender, cfg.model.model_dump(), staging,
+    save_snapshot(algo.learner_module(), cfg.defender, cfg.model.model_dump(), staging,
                   env_steps=algo.env_steps, success_rate=success_rate)
     shutil.rmtree(run_dir / BEST_DIR, ignore_errors=True)
     staging.rename(run_dir / BEST_DIR)
@@ -107,7 +135,7 @@ class MetricsLog:
 
 
 def train(config_path: Path, out_dir: Path | None = None) -> Path:
-    """Train the configured defender against APF; returns the run directory."""
+    """Train the configured defender against its opponent pool; returns the run directory."""
     cfg = load_config(config_path)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     # Absolute: RLlib's save_to_path / restore_from_path reject relative paths (pyarrow URIs).
@@ -118,11 +146,11 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     if not ray.is_initialized():
         ray.init(include_dashboard=False, log_to_driver=False)
 
-    algo = build_algorithm(cfg)
+    algo = build_trainer(cfg)
     resume = latest_checkpoint(run_dir)
     if resume is not None:
         algo.restore_from_path(resume / "algorithm")
-    eval_every, checkpoint_every = cfg.evaluation.every_steps, cfg.runners.checkpoint_every_steps
+    eval_every, checkpoint_every = cfg.evaluation.every_steps, cfg.checkpoint_every_steps
     next_eval = 0 if resume is None else (algo.env_steps // eval_every + 1) * eval_every
     next_checkpoint = (algo.env_steps // checkpoint_every + 1) * checkpoint_every
     start = time.monotonic()
@@ -132,7 +160,7 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     while True:
         if algo.env_steps >= next_eval:
             low, high = cfg.agility_range(algo.env_steps)
-            result = evaluate(algo.learner_module("defender"), cfg.env, cfg.evaluation)
+            result = evaluate(algo.learner_module(), cfg.env, cfg.evaluation)
             log.write({"env_steps": algo.env_steps, "updates": algo.updates,
                        "wall_s": round(time.monotonic() - start, 1), "agility_low": low,
                        "agility_high": high, **result, **losses})

@@ -76,6 +76,10 @@ class WinRateTracker:
         self.prior_episodes = prior_episodes
         self._results: dict[str, deque[bool]] = {}
 
+    def clear(self) -> None:
+        """Forget every result."""
+        self._results.clear()
+
     def record(self, opponent_id: str, learner_won: bool) -> None:
         """Fold one finished training episode against `opponent_id` into its win rate."""
         results = self._results.setdefault(opponent_id, deque(maxlen=self.window))

@@ -30,9 +30,8 @@ def test_the_quick_league_is_small_and_its_training_section_validates():
     assert config.total_env_steps <= 20_000
     sides = [phase.side for phase in config.phases]
     assert sides[0] == "defender" and all(a != b for a, b in zip(sides, sides[1:]))
-    training = config.train_config(config.phases[0].env_steps)
-    assert training.total_steps == config.phases[0].env_steps
-    assert training.model.hidden == config.training["model"]["hidden"]
+    assert config.training.model.hidden == 64
+    assert config.learner_steps("defender") == sum(p.env_steps for p in config.phases if p.side == "defender")
 
 
 @pytest.mark.parametrize("change, location", [
@@ -59,8 +58,11 @@ def test_training_errors_name_the_training_field():
         LeagueConfig.model_validate({**BASE, "training": {"sac": {"batch_size": 0}}})
     with pytest.raises(ValidationError, match=r"training\.sac\.nonsense"):
         LeagueConfig.model_validate({**BASE, "training": {"sac": {"nonsense": 1}}})
-    with pytest.raises(ValidationError, match=r"training\.env is set by the league"):
-        LeagueConfig.model_validate({**BASE, "training": {"env": {}}})
+    # Fields the league owns, or that would have no effect in a league, do not exist there.
+    for owned in ("env", "total_steps", "opponents", "evaluation", "time_limit_minutes",
+                  "checkpoint_every_steps", "name"):
+        with pytest.raises(ValidationError, match=rf"training\.{owned}"):
+            LeagueConfig.model_validate({**BASE, "training": {owned: {}}})
 
 
 def test_defaults_put_the_database_in_the_league_directory(tmp_path):

@@ -132,3 +132,53 @@ def test_kill_during_a_phase_then_resume_loses_nothing(ray_local, tmp_path):
     assert "defender-p0-3000" in result.output and "Nash value" in result.output
     assert (tmp_path / "crash" / "matrix.png").stat().st_size > 0
     assert (tmp_path / "crash" / "phases.png").stat().st_size > 0
+
+
+def test_a_moved_or_copied_league_resumes_from_its_own_files(ray_local, tmp_path):
+    import shutil
+
+    plan = [{"side": "defender", "env_steps": 400}, {"side": "attacker", "env_steps": 400},
+            {"side": "defender", "env_steps": 400}]
+    league = service.create_league(tiny_config(tmp_path / "here", "roam", plan))
+    phases.run_phase(league, service.next_phase(league))
+    pointer = phases.Pointer.read(league, "defender")
+    assert not Path(pointer.checkpoint).is_absolute()
+    original_checkpoint = pointer.checkpoint_path(league)
+
+    shutil.copytree(tmp_path / "here", tmp_path / "copy")
+    copy = service.open_league(tmp_path / "copy", "roam")
+    phases.run_league(copy)
+    assert original_checkpoint.is_dir()  # the copy neither read nor deleted the original's files
+    assert phases.Pointer.read(copy, "defender").checkpoint_path(copy).is_relative_to(tmp_path / "copy")
+
+    shutil.move(tmp_path / "here", tmp_path / "moved")
+    moved = service.open_league(tmp_path / "moved", "roam")
+    phases.run_league(moved)
+    for done in (copy, moved):
+        assert all(p.status == "completed" for p in service.status(done).phases)
+        assert "defender-p2-400" in {m.name for m in service.pool(done)}
+
+
+def test_a_pointer_outside_the_league_is_refused(ray_local, tmp_path):
+    league = service.create_league(tiny_config(tmp_path, "fenced", [{"side": "defender", "env_steps": 10}]))
+    for outside in ("../elsewhere", str(tmp_path), "/etc"):
+        with pytest.raises(service.LeagueError, match="outside"):
+            phases.Pointer(outside, 0, 0, "x", {}).checkpoint_path(league)
+
+
+def test_the_curriculum_runs_across_a_learners_phases(ray_local, tmp_path):
+    plan = [{"side": "defender", "env_steps": 1000}, {"side": "attacker", "env_steps": 500},
+            {"side": "defender", "env_steps": 1000}]
+    config = tiny_config(tmp_path, "school", plan).model_copy(deep=True)
+    training = config.training.model_copy(update={"curriculum": config.training.curriculum.model_copy(
+        update={"enabled": True})})
+    league = service.create_league(config.model_copy(update={"training": training}))
+    assert league.config.learner_steps("defender") == 2000
+    algo = phases.build_phase_algorithm(league, "defender", phases.opponents_of(league, "defender"),
+                                        seed_offset=0)
+    try:
+        algo.env_steps = 1000  # where the defender's second phase starts
+        # Stage 2 of 4 over its 2,000 steps; a per-phase budget (the old bug) gave the last stage.
+        assert algo.agility_range() == (2.0, 3.0)
+    finally:
+        algo.stop()

@@ -2,7 +2,7 @@
 
 1. A module added to a running algorithm reaches the env runners before its weights do, so its
    first rollouts act with fresh random weights. Here frozen members never become RLlib
-   modules: each env runner's env loads the member's snapshot from disk when it first plays it.
+   modules: the batched env runner loads the member's snapshot from disk when it first plays it.
 2. A snapshot that shares tensors with the learner keeps changing while the learner trains.
    Here a snapshot is written to disk from the learner's state at that moment.
 """
@@ -27,21 +27,16 @@ def league(ray_local, tmp_path):
 def test_env_runners_play_a_new_member_with_its_snapshot_weights_from_the_first_episode(league):
     member = service.get_member(league, "imported-attacker")
     on_disk = torch.load(league.path_of(member) / "module.pt", weights_only=True)
-    algo, _ = phases.build_phase_algorithm(league, "defender", 1000,
-                                           phases.opponents_of(league, "defender", ["imported-attacker"]),
-                                           seed_offset=0, mode="latest")
+    algo = phases.build_phase_algorithm(league, "defender",
+                                        phases.opponents_of(league, "defender", ["imported-attacker"]),
+                                        seed_offset=0, mode="latest")
     try:
         algo.train()  # the first rollouts
-
-        def opponent_weights(runner):
-            env = runner.env.envs[0].unwrapped
-            module = env.opponents._controllers["imported-attacker"].module
-            return {k: v.clone() for k, v in module.state_dict().items()}
-
-        for weights in algo.env_runner_group.foreach_env_runner(opponent_weights, local_env_runner=True):
-            assert weights.keys() <= on_disk.keys()
-            for key, value in weights.items():
-                assert torch.equal(value, on_disk[key]), key
+        module = algo.env_runner.opponents._controllers["imported-attacker"].module
+        weights = module.state_dict()
+        assert weights.keys() <= on_disk.keys()
+        for key, value in weights.items():
+            assert torch.equal(value, on_disk[key]), key
         assert "attacker" not in algo.learner_group._learner.module  # no frozen module to update
     finally:
         algo.stop()
@@ -49,15 +44,15 @@ def test_env_runners_play_a_new_member_with_its_snapshot_weights_from_the_first_
 
 def test_a_snapshot_does_not_follow_the_learner_after_it_is_taken(league):
     phase = service.next_phase(league)
-    algo, cfg = phases.build_phase_algorithm(league, "defender", 2000,
-                                             phases.opponents_of(league, "defender"), seed_offset=0)
+    algo = phases.build_phase_algorithm(league, "defender", phases.opponents_of(league, "defender"),
+                                        seed_offset=0)
     try:
         algo.train()
-        name = phases._snapshot(league, algo, cfg, "defender", phase.index, 1000, {}, final=False)
+        name = phases._snapshot(league, algo, "defender", phase.index, 1000, {}, final=False)
         path = league.path_of(service.get_member(league, name)) / "module.pt"
         taken = torch.load(path, weights_only=True)
         algo.train()  # the learner moves on
-        now = algo.learner_module("defender").state_dict()
+        now = algo.learner_module().state_dict()
         assert torch.load(path, weights_only=True).keys() == taken.keys()
         assert all(torch.equal(torch.load(path, weights_only=True)[k], taken[k]) for k in taken)
         assert any(not torch.equal(now[k], taken[k]) for k in taken if k in now)

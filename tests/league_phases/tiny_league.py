@@ -8,8 +8,7 @@ TRAINING = {
     "sac": {"batch_size": 32, "buffer_size": 5000, "warmup_steps": 200},
     "model": {"hidden": 16},
     "curriculum": {"enabled": False},
-    "evaluation": {"every_steps": 1_000_000, "episodes": 2},
-    "runners": {"checkpoint_every_steps": 1_000_000},
+    "runners": {"envs_per_runner": 8, "steps_per_iteration": 200},
 }
 
 

@@ -14,7 +14,7 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 @pytest.mark.parametrize("name", ["paper.yaml", "quick.yaml"])
 def test_shipped_configs_validate(name):
     cfg = load_config(CONFIGS / name)
-    assert cfg.defender == "arboids" and cfg.attacker == "apf"
+    assert cfg.defender == "arboids" and cfg.opponents == {"apf": 1.0}
 
 
 def test_paper_config_has_the_paper_settings():

@@ -10,13 +10,12 @@ from arboids.envs.config import EnvConfig
 from arboids.envs.rollout import SCRIPTED_ATTACKERS, play
 from arboids.policies.snapshot import controller_for
 
-from arboids.training import train
+from arboids.training.train import train
 
 CONFIG = {"name": "smoke", "total_steps": 1000, "model": {"hidden": 16},
           "sac": {"batch_size": 16, "warmup_steps": 200, "buffer_size": 5000},
-          "evaluation": {"every_steps": 500, "episodes": 10},
-          "runners": {"rollout_fragment_length": 25, "checkpoint_every_steps": 1000,
-                      "steps_per_iteration": 250}}
+          "evaluation": {"every_steps": 500, "episodes": 10}, "checkpoint_every_steps": 1000,
+          "runners": {"envs_per_runner": 10, "steps_per_iteration": 250}}
 
 
 def write(path, data):
