@@ -2,7 +2,9 @@
 
 Every command takes `--root` (default `$ARBOIDS_LEAGUE_ROOT` or ./leagues) and `--league`
 (may be left out when the root holds one league). Long commands show a progress bar and,
-when launched by the API (`--job ID`), write their progress into that job's row.
+when launched by the API (`--job ID`), write their progress into that job's row. Commands that
+write a league (start, resume, matrix --fill, evaluate, exploit, import) hold its lock: while
+another process writes it they exit with code 3. Any other refusal or bad input exits with 2.
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ import typer
 from pydantic import ValidationError
 
 from . import service
-from .config import load_league_config
+from .config import MAX_ENV_STEPS, MAX_EPISODES, ConfigError, load_league_config
+from .errors import describe
+from .lock import LeagueLocked
 
 app = typer.Typer(help="Adversarial league: pool, cross-play matrix, ratings, ensembles.",
                   no_args_is_help=True)
@@ -35,18 +39,21 @@ JobOption = Annotated[str | None, typer.Option(
     "--job", hidden=True, help="Report progress into this job (set by the API).")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")]
 DEFAULT_ROOT = Path("leagues")
+EXIT_REFUSED = 2  # a bad input or a refusal: the message says which
+EXIT_BUSY = 3  # another process is writing the league: try again later
 
 
 def _friendly(command):
-    """Turn the service's refusals and config errors into a one-line message and exit code 2."""
+    """Turn refusals, config errors and unreadable files into one line and a non-zero exit."""
 
     @functools.wraps(command)
     def run(*args, **kwargs):
         try:
             return command(*args, **kwargs)
-        except (service.LeagueError, ValidationError, FileNotFoundError) as error:
-            typer.secho(f"error: {error}", err=True, fg=typer.colors.RED)
-            raise typer.Exit(2) from None
+        except (service.LeagueError, ValidationError, ConfigError, OSError) as error:
+            typer.secho(f"error: {describe(error)}", err=True, fg=typer.colors.RED)
+            raise typer.Exit(EXIT_BUSY if isinstance(error, LeagueLocked) else EXIT_REFUSED) \
+                from None
 
     return run
 
@@ -100,11 +107,13 @@ def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
 
 
 def _run_league(handle: service.LeagueHandle, job: str | None) -> None:
-    from .api.schemas import ratings_public
-    from .phases import plot_progress, run_league
+    with service.writing(handle, job) as report:
+        # Imported once the lock is held: a second writer is refused at once, before RLlib loads.
+        from .phases import plot_progress, run_league
 
-    with service.running_job(handle, job) as report:
         run_league(handle, report)
+    from .api.schemas import ratings_public
+
     typer.echo(f"league {handle.name!r}: every phase completed\n")
     _print_ratings(ratings_public(service.ratings(handle), service.nash(handle)))
     matrix_plot = handle.directory / "matrix.png"
@@ -192,18 +201,17 @@ def matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
                help="Play the missing rounds first (least-played cells first), then re-rate.")]
            = False,
            episodes: Annotated[int | None, typer.Option(
-               min=1, help="Episodes per cell to reach with --fill.")] = None,
+               min=1, max=MAX_EPISODES, help="Episodes per cell to reach with --fill.")] = None,
            plot: Annotated[Path | None, typer.Option(help="Write a heatmap PNG here.")] = None,
            as_json: JsonOption = False, job: JobOption = None) -> None:
     """The cross-play matrix: defender success rate for each defender x attacker cell."""
     handle = service.open_league(root, league)
-    with service.running_job(handle, job) as report:
-        if fill:
-            with _bar(report, "cross-play") as progress:
-                played = service.play_matrix(handle, episodes=episodes, progress=progress)
+    if fill:
+        with service.writing(handle, job) as report, _bar(report, "cross-play") as progress:
+            played = service.play_matrix(handle, episodes=episodes, progress=progress)
             service.update_ratings(handle)
-            typer.echo(f"played {played} rounds; ratings updated", err=True)
-        current = service.matrix(handle)
+        typer.echo(f"played {played} rounds; ratings updated", err=True)
+    current = service.matrix(handle)
     if plot is not None:
         _plot_matrix(current, plot)
         typer.echo(f"heatmap written to {plot}", err=True)
@@ -255,7 +263,7 @@ def evaluate(member: Annotated[str, typer.Argument(help="Pool member name.")],
              as_json: JsonOption = False, job: JobOption = None) -> None:
     """MEMBER against the pool or an ensemble: per opponent, mixture, worst, overfitting."""
     handle = service.open_league(root, league)
-    with service.running_job(handle, job) as report:
+    with service.writing(handle, job) as report:
         with _bar(report, f"evaluate {member}") as progress:
             result = service.evaluate(handle, member, against, progress)
         service.update_ratings(handle)  # its matches are evaluation matches like any other
@@ -295,14 +303,15 @@ def _evaluation_json(result: service.Evaluation) -> dict:
 @app.command()
 @_friendly
 def exploit(defender: Annotated[str, typer.Argument(help="Defender pool member to probe.")],
-            steps: Annotated[int, typer.Option(min=1, help="Env steps to train the probe.")],
+            steps: Annotated[int, typer.Option(min=1, max=MAX_ENV_STEPS,
+                                               help="Env steps to train the probe.")],
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             as_json: JsonOption = False, job: JobOption = None) -> None:
     """Exploitability probe: train a fresh attacker against DEFENDER, compare with APF."""
-    from .phases import run_exploit
-
     handle = service.open_league(root, league)
-    with service.running_job(handle, job) as report:
+    with service.writing(handle, job) as report:
+        from .phases import run_exploit  # once the lock is held, as in _run_league
+
         result = run_exploit(handle, defender, steps, report)
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2))
@@ -318,7 +327,9 @@ def import_(source: Annotated[Path, typer.Argument(help="Snapshot directory to i
             name: Annotated[str, typer.Option(help="Pool member name for it.")],
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None) -> None:
     """Add a user's snapshot to the pool (copied into the league, checked to load)."""
-    member = service.import_snapshot(service.open_league(root, league), source, name=name)
+    handle = service.open_league(root, league)
+    with service.writing(handle):
+        member = service.import_snapshot(handle, source, name=name)
     typer.echo(f"imported {member.name} ({member.side}, {member.kind})")
 
 

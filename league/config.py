@@ -156,9 +156,10 @@ def plain_value_problems(data: Any, where: str = "") -> list[str]:
     integers beyond MAX_INTEGER, and text that cannot be written back as UTF-8 (a lone
     surrogate). Checked over the whole document, the env and training sections included."""
     if isinstance(data, dict):
+        # A key is shown escaped: a lone surrogate in a message would itself be unencodable.
         return [problem for key, value in data.items()
-                for problem in (plain_value_problems(key, where) +
-                                plain_value_problems(value, f"{where}{key}."))]
+                for problem in (plain_value_problems(key, where) + plain_value_problems(
+                    value, f"{where}{str(key).encode('utf-8', 'backslashreplace').decode()}."))]
     if isinstance(data, list):
         return [problem for index, value in enumerate(data)
                 for problem in plain_value_problems(value, f"{where}{index}.")]

@@ -5,9 +5,11 @@ commits itself. A league is a directory `<root>/<name>/` holding `league.yaml` (
 config), `snapshots/<member>/` (frozen policies) and `jobs/<id>.log`, plus a database (the
 SQLite file `league.db` there unless the config names another URL).
 
-Crash safety: snapshot files are complete before their row is committed (a directory is staged
-under a hidden name and moved into place), matches are committed one per cell as results
-arrive, and `sweep_orphans` removes what an interrupted writer left behind.
+Crash safety: a league's rows are committed before its league.yaml is written (a league is
+listed only once complete), snapshot files are complete before their row is committed (a
+directory is staged under a hidden name and moved into place), matches are committed one per
+cell as results arrive, and `sweep_orphans` removes what an interrupted writer left behind.
+One process writes a league at a time (`writing`, `lock.league_lock`).
 """
 
 from __future__ import annotations
@@ -31,8 +33,10 @@ from .config import LEAGUE_FILE, NAME_PATTERN, LeagueConfig
 from .domain.ensembles import Ensemble as EnsembleMix
 from .domain.ensembles import EnsembleReport, OverfittingReport, ensemble_report, overfitting_report
 from .domain.ratings import NashResult, leaderboards, nash_averaging
+from .errors import Conflict, InvalidLeague, LeagueError, NotFound, describe
+from .lock import HANDOVER_ENV, hand_over, league_lock
 from .storage import open_database, repository
-from .storage.files import atomic_directory, atomic_write_text, is_staging
+from .storage.files import atomic_directory, atomic_write_text, copy_regular_file, is_staging
 from .storage.models import Job, Phase, PoolMember, Rating
 from .storage.repository import CellTotals
 
@@ -44,18 +48,6 @@ SCRIPTED_MEMBERS = (("boids", "defender", "boids"), ("apf", "attacker", "apf"))
 JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
 
 Progress = Callable[[float, str], None]  # (fraction done in [0, 1], what is happening)
-
-
-class LeagueError(Exception):
-    """A request that cannot be carried out; the message says why."""
-
-
-class NotFound(LeagueError):
-    pass
-
-
-class Conflict(LeagueError):
-    pass
 
 
 @dataclass(frozen=True)
@@ -98,35 +90,62 @@ def _sessions(url: str) -> sessionmaker[Session]:
         return _open_databases[url]
 
 
+def _close_database(url: str) -> None:
+    with _open_lock:
+        sessions = _open_databases.pop(url, None)
+    if sessions is not None:
+        sessions.kw["bind"].dispose()
+
+
 def close_databases() -> None:
     """Dispose every engine this process opened (server shutdown, tests)."""
     with _open_lock:
-        for sessions in _open_databases.values():
-            sessions.kw["bind"].dispose()
-        _open_databases.clear()
+        urls = list(_open_databases)
+    for url in urls:
+        _close_database(url)
 
 
 # --- leagues -----------------------------------------------------------------------------
 
 
 def create_league(config: LeagueConfig) -> LeagueHandle:
-    """Create the league's directory, config copy and rows; reopen it if it already exists.
+    """Create the league's directory, rows and config copy; reopen it if it already exists.
 
     The pool starts with the scripted members (Boids defender, APF attacker). Re-creating a
     league with a different config is refused, so a finished phase is never redone differently.
+    All or nothing: the config copy is written last, and a creation that fails removes the
+    directory it made (with the SQLite database in it), so no half-made league is ever listed.
     """
     if config.database_url is None and os.environ.get(DATABASE_ENV):
         config = config.model_copy(update={"database_url": os.environ[DATABASE_ENV]})
+    try:
+        config.directory.mkdir(parents=True)
+        made = True
+    except FileExistsError:
+        made = False
+    with league_lock(config.directory):
+        try:
+            return _create_or_reopen(config)
+        except BaseException:
+            if made:
+                _close_database(config.resolved_database_url)
+                shutil.rmtree(config.directory, ignore_errors=True)
+            raise
+
+
+def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
     stored = config.directory / LEAGUE_FILE
-    if stored.is_file():
+    new = not stored.is_file()
+    if not new:
         existing = _read_config(config.root, config.name)
         if existing.config_hash() != config.config_hash():
-            raise Conflict(f"league {config.name!r} already exists in {config.directory} with "
-                           f"another config; choose a new name or resume it")
+            raise Conflict(f"league {config.name!r} already exists with another config; choose "
+                           f"a new name or resume it")
         config = existing
-    else:
-        document = config.model_dump(mode="json", exclude={"root"}, exclude_none=True)
-        atomic_write_text(stored, yaml.safe_dump(document, sort_keys=False))
+    elif config.sampling.mode == "ensemble":
+        raise LeagueError(f"sampling.mode=ensemble cannot start a league: its ensemble "
+                          f"{config.sampling.ensemble!r} would mix members of a pool that does "
+                          f"not exist yet; start with another mode (pfsp, uniform or latest)")
     sessions = _sessions(config.resolved_database_url)
     with sessions.begin() as session:
         league = repository.get_league(session=session, name=config.name)
@@ -143,16 +162,29 @@ def create_league(config: LeagueConfig) -> LeagueHandle:
         repository.ensure_phases(session=session, league_id=league.id,
                                  plan=[(p.side, p.env_steps) for p in config.phases])
         league_id = league.id
+    if new:
+        document = config.model_dump(mode="json", exclude={"root"}, exclude_none=True)
+        atomic_write_text(stored, yaml.safe_dump(document, sort_keys=False))
     return LeagueHandle(config, sessions, league_id)
 
 
 def _read_config(root: Path, name: str) -> LeagueConfig:
+    # Messages name the league, never the server's folders: they reach open GET responses.
     stored = Path(root) / check_name(name, "league name") / LEAGUE_FILE
     if not stored.is_file():
-        raise NotFound(f"no league {name!r} under {root}")
-    document = yaml.safe_load(stored.read_text(encoding="utf-8"))
-    # The directory's location is where it was found, not where it was first created.
-    return LeagueConfig.model_validate({**document, "root": str(root)})
+        raise NotFound(f"no league {name!r}")
+    try:
+        document = yaml.safe_load(stored.read_text(encoding="utf-8"))
+        if not isinstance(document, dict):
+            raise ValueError(f"a mapping is needed, not {type(document).__name__}")
+        # The directory's location is where it was found, not where it was first created.
+        return LeagueConfig.model_validate({**document, "root": str(root)})
+    except OSError as error:
+        raise InvalidLeague(f"league {name!r}: cannot read its {LEAGUE_FILE} "
+                            f"({error.strerror})") from None
+    except (yaml.YAMLError, ValueError) as error:  # a ValidationError is a ValueError
+        raise InvalidLeague(f"league {name!r}: its {LEAGUE_FILE} is not a valid league config "
+                            f"({describe(error)})") from None
 
 
 def list_leagues(root: Path) -> list[str]:
@@ -170,7 +202,7 @@ def open_league(root: Path, name: str | None = None) -> LeagueHandle:
         names = list_leagues(root)
         if len(names) != 1:
             found = ", ".join(names) if names else "none"
-            raise LeagueError(f"name the league: {root} holds {len(names)} leagues ({found})")
+            raise LeagueError(f"name the league: there are {len(names)} leagues ({found})")
         name = names[0]
     config = _read_config(root, name)
     sessions = _sessions(config.resolved_database_url)
@@ -258,10 +290,11 @@ def register_snapshot(league: LeagueHandle, *, name: str, side: str, kind: str,
 
 
 def import_snapshot(league: LeagueHandle, source: Path, *, name: str) -> PoolMember:
-    """Copy a user's snapshot directory into the pool after checking that it loads.
+    """Copy a user's snapshot directory into the pool, then check that the copy loads.
 
-    Only the snapshot's own files are copied (no links, nothing else from `source`); the weights
-    are loaded once with `weights_only=True` to refuse a broken or foreign file.
+    Only the snapshot's own files are copied, as regular files: a link is refused, never
+    followed or kept, and nothing else from `source` comes along. The copy is what is checked
+    (weights loaded with `weights_only=True`), so a broken or foreign file is refused.
     """
     from arboids.policies.kinds import SIDES
     from arboids.policies.snapshot import controller_for, read_meta
@@ -271,16 +304,19 @@ def import_snapshot(league: LeagueHandle, source: Path, *, name: str) -> PoolMem
         raise LeagueError(f"{source} is not a snapshot directory")
     try:
         kind = read_meta(source)["kind"]
-        controller_for(kind, source)
-    except Exception as error:  # a foreign file can fail in any way torch or json allow
+    except Exception as error:  # a foreign file can fail in any way json allows
         raise LeagueError(f"{source} is not a loadable snapshot: {error}") from error
 
-    def copy(directory: Path) -> None:
-        for file_name in SNAPSHOT_FILES:
-            if (source / file_name).is_file():
-                shutil.copyfile(source / file_name, directory / file_name, follow_symlinks=False)
+    def copy_and_check(directory: Path) -> None:
+        try:
+            for file_name in SNAPSHOT_FILES:
+                if os.path.lexists(source / file_name):
+                    copy_regular_file(source / file_name, directory / file_name)
+            controller_for(kind, directory)
+        except Exception as error:  # a foreign file can fail in any way torch or json allow
+            raise LeagueError(f"{source} is not a loadable snapshot: {error}") from error
 
-    return register_snapshot(league, name=name, side=SIDES[kind], kind=kind, write=copy)
+    return register_snapshot(league, name=name, side=SIDES[kind], kind=kind, write=copy_and_check)
 
 
 def sweep_orphans(league: LeagueHandle) -> list[Path]:
@@ -586,24 +622,29 @@ def evaluate(league: LeagueHandle, member_name: str, against: str = "pool",
 def submit_job(league: LeagueHandle, kind: str, args: list[str]) -> Job:
     """Run `python -m arboids.league.cli <kind> <args>` in the background, tracked as a Job.
 
+    Every job writes the league, so it needs the league's lock: taken here (a second writer is
+    refused with `LeagueLocked`) and handed to the job's process, which holds it until it ends.
     The process reports its progress into the job's row; its output goes to `jobs/<id>.log`.
     """
-    with league.sessions.begin() as session:
-        job = repository.create_job(session=session, league_id=league.league_id, kind=kind,
-                                    message="queued")
-    log_path = league.directory / JOBS_DIR / f"{job.id}.log"
-    log_path.parent.mkdir(parents=True, exist_ok=True)
-    command = [sys.executable, "-m", "arboids.league.cli", kind, *args,
-               "--root", str(league.config.root), "--league", league.name, "--job", job.id]
-    try:
-        with open(log_path, "wb") as log:
-            process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log,
-                                       stderr=subprocess.STDOUT, start_new_session=True)
-    except OSError as error:
+    with league_lock(league.directory):
         with league.sessions.begin() as session:
-            repository.update_job(session=session, job=session.merge(job), status="failed",
-                                  message=f"could not start: {error}")
-        raise
+            job = repository.create_job(session=session, league_id=league.league_id, kind=kind,
+                                        message="queued")
+        log_path = league.directory / JOBS_DIR / f"{job.id}.log"
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        command = [sys.executable, "-m", "arboids.league.cli", kind, *args,
+                   "--root", str(league.config.root), "--league", league.name, "--job", job.id]
+        try:
+            with open(log_path, "wb") as log:
+                process = subprocess.Popen(
+                    command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                    start_new_session=True, env={**os.environ, HANDOVER_ENV: str(os.getpid())})
+        except OSError as error:
+            with league.sessions.begin() as session:
+                repository.update_job(session=session, job=session.merge(job), status="failed",
+                                      message=f"could not start: {error.strerror}")
+            raise
+        hand_over(league.directory, process.pid)
     with league.sessions.begin() as session:
         job = repository.update_job(session=session, job=session.merge(job), pid=process.pid)
     threading.Thread(target=_watch_job, args=(league, job.id, process), daemon=True).start()
@@ -646,6 +687,14 @@ def find_job(root: Path, job_id: str) -> tuple[LeagueHandle, Job]:
 
 
 @contextmanager
+def writing(league: LeagueHandle, job_id: str | None = None) -> Iterator[Progress]:
+    """Be the league's one writer for the block: hold its lock (`LeagueLocked` if another
+    process holds it) and track the block in job `job_id`, as `running_job` does."""
+    with running_job(league, job_id) as report, league_lock(league.directory):
+        yield report
+
+
+@contextmanager
 def running_job(league: LeagueHandle, job_id: str | None,
                 min_interval_s: float = 1.0) -> Iterator[Progress]:
     """Track the work inside the block in job `job_id` (if given); yields a progress reporter.
@@ -674,6 +723,8 @@ def running_job(league: LeagueHandle, job_id: str | None,
     try:
         yield report
     except BaseException as error:
-        update(status="failed", message=f"{type(error).__name__}: {error}")
+        # The message is served by open GETs: one line, no passwords, no server folders.
+        message = describe(error).replace(str(league.config.root.resolve()), "<root>")
+        update(status="failed", message=f"{type(error).__name__}: {message}"[:1000])
         raise
     update(status="succeeded", progress=1.0, message="done")

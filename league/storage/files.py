@@ -1,13 +1,15 @@
 """Checkpoint files on local disk, written so that nothing half-written is ever visible.
 
 A file or directory is built under a temporary name next to its destination and moved into
-place with `os.replace`, which is atomic on one filesystem.
+place with `os.replace`, which is atomic on one filesystem. Files brought in from outside are
+copied as regular files only, never as links.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -45,6 +47,23 @@ def atomic_directory(path: Path) -> Iterator[Path]:
     finally:
         if staging.exists():
             shutil.rmtree(staging)
+
+
+def copy_regular_file(source: Path, destination: Path) -> None:
+    """Copy the bytes of the regular file `source`; a link (never followed) or a device, FIFO or
+    directory is refused with ValueError. The file is opened once, so what is checked is what
+    is copied, even if `source` is swapped for a link meanwhile."""
+    try:
+        descriptor = os.open(source, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError as error:
+        if os.path.islink(source):
+            raise ValueError(f"{source.name} is a link, not a regular file") from None
+        raise ValueError(f"{source.name}: {error.strerror}") from None
+    with os.fdopen(descriptor, "rb") as reader:
+        if not stat.S_ISREG(os.fstat(reader.fileno()).st_mode):
+            raise ValueError(f"{source.name} is not a regular file")
+        with open(destination, "xb") as writer:
+            shutil.copyfileobj(reader, writer)
 
 
 def is_staging(path: Path) -> bool:

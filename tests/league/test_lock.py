@@ -1,0 +1,162 @@
+"""One writer per league: concurrent writers, stale locks, hand-over to a job, CLI refusals."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import threading
+
+import pytest
+import yaml
+from arboids.league import service
+from arboids.league.cli import EXIT_BUSY, app
+from arboids.league.lock import HANDOVER_ENV, LOCK_FILE, LeagueLocked, hand_over, league_lock
+from typer.testing import CliRunner
+
+# Waits for `go` to appear, then tries the lock once; holds it for `hold_s` seconds.
+WRITER = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from arboids.league.lock import LeagueLocked, league_lock
+    directory, go, hold_s = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3])
+    print("ready", flush=True)
+    while not go.exists():
+        time.sleep(0.01)
+    try:
+        with league_lock(directory):
+            print("held", flush=True)
+            time.sleep(hold_s)
+    except LeagueLocked as error:
+        print("refused:", error, flush=True)
+""")
+
+
+def _writer(directory, go, hold_s=0.0, **env) -> subprocess.Popen:
+    process = subprocess.Popen([sys.executable, "-c", WRITER, str(directory), str(go), str(hold_s)],
+                               stdout=subprocess.PIPE, text=True, env={**os.environ, **env})
+    assert process.stdout.readline().strip() == "ready"
+    return process
+
+
+def test_of_two_concurrent_writer_processes_exactly_one_proceeds(tmp_path):
+    go = tmp_path / "go"
+    writers = [_writer(tmp_path, go, hold_s=3.0) for _ in range(2)]
+    go.touch()
+    outputs = [w.communicate(timeout=60)[0].strip() for w in writers]
+    held = [w for w, output in zip(writers, outputs) if output == "held"]
+    refused = [output for output in outputs if output.startswith("refused:")]
+    assert len(held) == 1 and len(refused) == 1, outputs
+    assert f"is being written by pid {held[0].pid}" in refused[0]
+    with league_lock(tmp_path):  # released by the one that held it
+        pass
+
+
+def test_two_threads_of_one_process_are_two_writers(tmp_path):
+    held, release = threading.Event(), threading.Event()
+
+    def hold() -> None:
+        with league_lock(tmp_path):
+            held.set()
+            release.wait(10)
+
+    thread = threading.Thread(target=hold)
+    thread.start()
+    held.wait(10)
+    try:
+        with pytest.raises(LeagueLocked, match="another request of this process"):
+            with league_lock(tmp_path):
+                pass
+    finally:
+        release.set()
+        thread.join()
+
+
+def test_a_killed_holder_does_not_block_the_next_writer(tmp_path):
+    holder = _writer(tmp_path, tmp_path / "go", hold_s=60.0)
+    (tmp_path / "go").touch()
+    assert holder.stdout.readline().strip() == "held"
+    with pytest.raises(LeagueLocked):
+        with league_lock(tmp_path):
+            pass
+    holder.send_signal(signal.SIGKILL)
+    holder.wait(10)
+    with league_lock(tmp_path):
+        assert (tmp_path / LOCK_FILE).read_text().split()[0] == str(os.getpid())
+    assert (tmp_path / LOCK_FILE).read_text() == ""  # emptied on release
+
+
+def test_a_record_naming_a_dead_pid_of_this_host_is_stale(tmp_path):
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    (tmp_path / LOCK_FILE).write_text(f"{gone.pid} {socket.gethostname()}\n")
+    with league_lock(tmp_path):
+        pass
+
+
+def test_a_record_of_another_host_is_never_taken_over(tmp_path):
+    (tmp_path / LOCK_FILE).write_text("4242 some-other-host\n")
+    with pytest.raises(LeagueLocked, match=f"pid 4242 on some-other-host.*delete {LOCK_FILE}"):
+        with league_lock(tmp_path):
+            pass
+
+
+def test_a_lock_handed_over_is_taken_by_that_process_only(tmp_path):
+    go = tmp_path / "go"
+    go.touch()
+    with league_lock(tmp_path):
+        stranger = _writer(tmp_path, go)
+        assert stranger.communicate(timeout=60)[0].startswith("refused:")
+        job = _writer(tmp_path, go, hold_s=1.0, **{HANDOVER_ENV: str(os.getpid())})
+        assert job.stdout.readline().strip() == "held"
+        hand_over(tmp_path, job.pid)
+        job.wait(60)
+    with league_lock(tmp_path):  # the job released it when it ended
+        pass
+
+
+@pytest.fixture
+def root(tmp_path):
+    config = tmp_path / "alpha.yaml"
+    config.write_text(yaml.safe_dump({"name": "alpha", "root": str(tmp_path / "leagues"),
+                                      "phases": [{"side": "defender", "env_steps": 10}]}))
+    assert CliRunner().invoke(app, ["init", str(config)]).exit_code == 0
+    yield tmp_path / "leagues"
+    service.close_databases()
+
+
+@pytest.mark.parametrize("command", [
+    ["resume"],
+    ["matrix", "--fill"],
+    ["evaluate", "boids"],
+    ["exploit", "boids", "--steps", "10"],
+    ["import", "somewhere", "--name", "mine"],
+])
+def test_a_second_writer_command_exits_busy_with_the_holder_named(root, command):
+    holder = _writer(root / "alpha", root / "go", hold_s=60.0)
+    (root / "go").touch()
+    assert holder.stdout.readline().strip() == "held"
+    try:
+        result = CliRunner().invoke(app, [*command, "--root", str(root)])
+    finally:
+        holder.kill()
+        holder.wait()
+    assert result.exit_code == EXIT_BUSY, result.output
+    assert f"is being written by pid {holder.pid}" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_a_league_is_not_created_while_another_process_writes_it(root):
+    holder = _writer(root / "alpha", root / "go", hold_s=60.0)
+    (root / "go").touch()
+    assert holder.stdout.readline().strip() == "held"
+    try:
+        with pytest.raises(LeagueLocked):
+            service.create_league(service.open_league(root, "alpha").config)
+    finally:
+        holder.kill()
+        holder.wait()
+    service.create_league(service.open_league(root, "alpha").config)  # free once it is gone
