@@ -1,15 +1,15 @@
-"""Dependencies shared by the routes: settings, the bearer token check, the league asked for."""
+"""Dependencies shared by the routes: settings, the bearer token scheme, the league asked for."""
 
 from __future__ import annotations
 
-import secrets
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Query, Request, status
-from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from fastapi import Depends, Query, Request, Security
+from fastapi.security import HTTPBearer
 
 from .. import service
 from ..config import NAME_PATTERN
+from .schemas import error_responses
 from .settings import Settings
 
 
@@ -18,23 +18,10 @@ def get_settings(request: Request) -> Settings:
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
-_bearer = HTTPBearer(auto_error=False, description="The server's API token.")
 
-
-def require_token(
-    settings: SettingsDep,
-    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-) -> None:
-    """401 without a bearer token, 403 with a wrong one (compared in constant time)."""
-    if credentials is None:
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "a bearer token is required",
-                            headers={"WWW-Authenticate": "Bearer"})
-    expected = settings.token.get_secret_value().encode()
-    if not secrets.compare_digest(credentials.credentials.encode(), expected):
-        raise HTTPException(status.HTTP_403_FORBIDDEN, "the bearer token is not valid")
-
-
-TokenRequired = Depends(require_token)
+# Declares the bearer scheme on a route (OpenAPI). It checks nothing itself: `guard.BodyGuard`
+# checks the token of every request with a body, before the body is read.
+TokenRequired = Security(HTTPBearer(auto_error=False, description="The server's API token."))
 
 
 def get_league(
@@ -46,3 +33,7 @@ def get_league(
 
 
 LeagueDep = Annotated[service.LeagueHandle, Depends(get_league)]
+
+# What the OpenAPI document lists: a route on one league (LeagueDep), and a POST (TokenRequired).
+LEAGUE_ERRORS = error_responses(400, 404, 409, 422)
+POST_ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422)

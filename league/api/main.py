@@ -6,23 +6,18 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request, status
-from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import ValidationError
 
 from .. import service
+from ..errors import field_errors, redact, summary
+from .guard import BodyGuard
 from .routes import evaluations, jobs, matrix, pool, ratings
 from .settings import Settings, settings_from_env
 
 _STATUS = ((service.NotFound, status.HTTP_404_NOT_FOUND),
            (service.Conflict, status.HTTP_409_CONFLICT),
            (service.LeagueError, status.HTTP_400_BAD_REQUEST))
-
-
-def _summary(errors: list[dict]) -> str:
-    """'body.config.phases.0.side: Input should be ...; ...' — one line naming each field."""
-    return "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in errors)
 
 
 def create_app(settings: Settings) -> FastAPI:
@@ -36,26 +31,25 @@ def create_app(settings: Settings) -> FastAPI:
                   "requests are open; every POST needs `Authorization: Bearer <token>`.")
     app.state.settings = settings
 
+    server_root = str(settings.root.resolve())
+
     @app.exception_handler(service.LeagueError)
     async def league_error(_request: Request, error: service.LeagueError) -> JSONResponse:
         code = next(code for kind, code in _STATUS if isinstance(error, kind))
-        return JSONResponse({"detail": str(error)}, status_code=code)
+        # Messages name leagues, not folders; should one slip through, the server's root is hidden.
+        detail = redact(str(error)).replace(server_root, "<root>")
+        return JSONResponse({"detail": detail}, status_code=code)
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, error: RequestValidationError) -> JSONResponse:
-        errors = jsonable_encoder(error.errors())
-        return JSONResponse({"detail": errors, "message": _summary(errors)},
-                            status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
-
-    @app.exception_handler(ValidationError)
-    async def invalid_stored_config(_request: Request, error: ValidationError) -> JSONResponse:
-        # A league.yaml edited by hand into something invalid: say which field.
-        errors = jsonable_encoder(error.errors(include_url=False))
-        return JSONResponse({"detail": errors, "message": _summary(errors)},
+        # Never the rejected input: it may be NaN or a lone surrogate, which JSON cannot carry.
+        errors = field_errors(error.errors())
+        return JSONResponse({"detail": errors, "message": summary(errors)},
                             status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
 
     for module in (jobs, pool, ratings, matrix, evaluations):
         app.include_router(module.router)
+    app.add_middleware(BodyGuard, settings=settings)
     return app
 
 

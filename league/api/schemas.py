@@ -5,10 +5,10 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .. import service
-from ..config import NAME_PATTERN, LeagueConfig
+from ..config import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN, LeagueConfig, plain_value_problems
 
 Name = Annotated[str, Field(pattern=NAME_PATTERN, examples=["quick"])]
 
@@ -107,21 +107,37 @@ class JobPublic(BaseModel):
     updated_at: datetime
 
 
+SERVER_CHOSEN = ("root", "database_url")  # where files and rows go is the server's decision
+
+
+def _hide_server_chosen(schema: dict[str, Any]) -> None:
+    for key in SERVER_CHOSEN:
+        schema["properties"].pop(key)
+
+
+class LeagueCreate(LeagueConfig):
+    """A league config as a client sends it: everything but where it is stored."""
+
+    model_config = ConfigDict(json_schema_extra=_hide_server_chosen)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _plain_and_unplaced(cls, value: Any) -> Any:
+        if isinstance(value, dict):
+            for key in SERVER_CHOSEN:
+                if key in value:
+                    raise ValueError(f"config.{key} is set by the server and may not be sent")
+            problems = plain_value_problems(value)
+            if problems:
+                raise ValueError("; ".join(problems))
+        return value
+
+
 class StartJob(_Request):
     """Create a league from `config` and run its phases."""
 
     kind: Literal["start"]
-    config: LeagueConfig
-
-    @field_validator("config", mode="before")
-    @classmethod
-    def _server_chooses_storage(cls, value: Any) -> Any:
-        # Where files and rows go is the server's decision, not the caller's.
-        if isinstance(value, dict):
-            for key in ("root", "database_url"):
-                if key in value:
-                    raise ValueError(f"config.{key} is set by the server and may not be sent")
-        return value
+    config: LeagueCreate
 
 
 class ResumeJob(_Request):
@@ -136,7 +152,8 @@ class MatrixJob(_Request):
 
     kind: Literal["matrix"]
     league: Name | None = None
-    episodes: int | None = Field(None, gt=0, description="Episodes per cell to reach.")
+    episodes: int | None = Field(None, gt=0, le=MAX_EPISODES,
+                                 description="Episodes per cell to reach.")
 
 
 class ExploitJob(_Request):
@@ -145,7 +162,7 @@ class ExploitJob(_Request):
     kind: Literal["exploit"]
     league: Name | None = None
     defender: Name
-    steps: int = Field(gt=0, description="Env steps to train the probe attacker.")
+    steps: int = Field(gt=0, le=MAX_ENV_STEPS, description="Env steps to train the probe attacker.")
 
 
 JobCreate = Annotated[StartJob | ResumeJob | MatrixJob | ExploitJob, Field(discriminator="kind")]
@@ -157,6 +174,43 @@ class EvaluationCreate(_Request):
     league: Name | None = None
     member: Name
     against: Name = Field("pool", description='"pool" or an ensemble name.')
+
+
+# --- error answers, as the OpenAPI document lists them -----------------------------------------
+
+
+class ErrorPublic(BaseModel):
+    detail: str = Field(description="What was refused and why, in one line.")
+
+
+class FieldErrorPublic(BaseModel):
+    loc: list[str | int] = Field(description="Where the field is, e.g. body, start, config, name.")
+    msg: str
+    type: str
+
+
+class ValidationErrorPublic(BaseModel):
+    detail: list[FieldErrorPublic]
+    message: str = Field(description="One line naming each field and its problem.")
+
+
+_ERRORS = {
+    400: "Refused: the league is not named where several exist, or the request is not possible "
+         "(the detail says why).",
+    401: "No bearer token.",
+    403: "The bearer token is not valid.",
+    404: "No such league, member, ensemble or job.",
+    409: "The league is being written by another job or process, exists with another config, "
+         "or its stored league.yaml no longer validates.",
+    413: "The request body is over the size limit.",
+    422: "A parameter or a field of the body is invalid; `message` names each.",
+}
+
+
+def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """The `responses` of a route that answers with these error codes."""
+    return {code: {"model": ValidationErrorPublic if code == 422 else ErrorPublic,
+                   "description": _ERRORS[code]} for code in codes}
 
 
 # --- conversions shared by the routes and the CLI's --json output ---------------------------

@@ -1,6 +1,9 @@
-"""A league on SQLite under a temporary root, and a TestClient for the API serving it."""
+"""A league on SQLite under a temporary root, a TestClient for the API serving it, idle jobs."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
 
 import pytest
 from arboids.league import service
@@ -33,3 +36,22 @@ def client(root, league):
 @pytest.fixture
 def auth() -> dict[str, str]:
     return {"Authorization": f"Bearer {TOKEN}"}
+
+
+@pytest.fixture
+def idle_jobs(monkeypatch):
+    """Jobs are launched for real (lock, row, process, watcher), but the process only sleeps:
+    nothing trains or plays. Yields the processes started; they are killed at the end."""
+    started: list[subprocess.Popen] = []
+    real_popen = subprocess.Popen
+
+    def popen(_command, **options):
+        started.append(real_popen([sys.executable, "-c", "import time; time.sleep(120)"],
+                                  **options))
+        return started[-1]
+
+    monkeypatch.setattr(service.subprocess, "Popen", popen)
+    yield started
+    for process in started:
+        process.kill()
+        process.wait()

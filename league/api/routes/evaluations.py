@@ -1,14 +1,14 @@
 from fastapi import APIRouter, status
 
 from ... import service
-from ..deps import SettingsDep, TokenRequired
+from ..deps import POST_ERRORS, SettingsDep, TokenRequired
 from ..schemas import EvaluationCreate, JobPublic, job_public
 
 router = APIRouter(tags=["evaluations"])
 
 
 @router.post("/evaluations", response_model=JobPublic, status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[TokenRequired])
+             dependencies=[TokenRequired], responses=POST_ERRORS)
 def create_evaluation(body: EvaluationCreate, settings: SettingsDep) -> JobPublic:
     """Evaluate a member against the pool or an ensemble, as a background job."""
     league = service.open_league(settings.root, body.league)

@@ -1,14 +1,23 @@
 from fastapi import APIRouter, status
 
 from ... import service
-from ..deps import LeagueDep, SettingsDep, TokenRequired
-from ..schemas import ExploitJob, JobCreate, JobPublic, MatrixJob, ResumeJob, StartJob, job_public
+from ..deps import LEAGUE_ERRORS, POST_ERRORS, LeagueDep, SettingsDep, TokenRequired
+from ..schemas import (
+    ExploitJob,
+    JobCreate,
+    JobPublic,
+    MatrixJob,
+    ResumeJob,
+    StartJob,
+    error_responses,
+    job_public,
+)
 
 router = APIRouter(tags=["jobs"])
 
 
 @router.post("/jobs", response_model=JobPublic, status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[TokenRequired])
+             dependencies=[TokenRequired], responses=POST_ERRORS)
 def create_job(body: JobCreate, settings: SettingsDep) -> JobPublic:
     """Launch a league job in the background; follow it with `GET /jobs/{id}`."""
     match body:
@@ -30,12 +39,12 @@ def create_job(body: JobCreate, settings: SettingsDep) -> JobPublic:
     return job_public(league.name, job)
 
 
-@router.get("/jobs", response_model=list[JobPublic])
+@router.get("/jobs", response_model=list[JobPublic], responses=LEAGUE_ERRORS)
 def list_jobs(league: LeagueDep) -> list[JobPublic]:
     return [job_public(league.name, job) for job in service.status(league).jobs]
 
 
-@router.get("/jobs/{job_id}", response_model=JobPublic)
+@router.get("/jobs/{job_id}", response_model=JobPublic, responses=error_responses(404, 422))
 def get_job(job_id: str, settings: SettingsDep) -> JobPublic:
     league, job = service.find_job(settings.root, job_id)
     return job_public(league.name, job)

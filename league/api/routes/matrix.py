@@ -1,13 +1,13 @@
 from fastapi import APIRouter
 
 from ... import service
-from ..deps import LeagueDep
+from ..deps import LEAGUE_ERRORS, LeagueDep
 from ..schemas import MatrixPublic, matrix_public
 
 router = APIRouter(tags=["matrix"])
 
 
-@router.get("/matrix", response_model=MatrixPublic)
+@router.get("/matrix", response_model=MatrixPublic, responses=LEAGUE_ERRORS)
 def get_matrix(league: LeagueDep) -> MatrixPublic:
     """Cross-play cells played so far (defender success rate and outcome counts)."""
     return matrix_public(service.matrix(league))

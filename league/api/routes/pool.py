@@ -4,8 +4,8 @@ from fastapi import APIRouter, Path
 
 from ... import service
 from ...config import NAME_PATTERN
-from ..deps import LeagueDep, SettingsDep
-from ..schemas import LeaguePublic, MemberPublic, league_public
+from ..deps import LEAGUE_ERRORS, LeagueDep, SettingsDep
+from ..schemas import LeaguePublic, MemberPublic, error_responses, league_public
 
 router = APIRouter(tags=["pool"])
 
@@ -15,14 +15,15 @@ def list_leagues(settings: SettingsDep) -> list[str]:
     return service.list_leagues(settings.root)
 
 
-@router.get("/leagues/{name}", response_model=LeaguePublic)
+@router.get("/leagues/{name}", response_model=LeaguePublic,
+            responses=error_responses(404, 409, 422))
 def league_status(name: Annotated[str, Path(pattern=NAME_PATTERN)],
                   settings: SettingsDep) -> LeaguePublic:
     """Phases, pool size per side and matrix coverage of one league."""
     return league_public(service.status(service.open_league(settings.root, name)))
 
 
-@router.get("/pool", response_model=list[MemberPublic])
+@router.get("/pool", response_model=list[MemberPublic], responses=LEAGUE_ERRORS)
 def list_pool(league: LeagueDep,
               side: Literal["defender", "attacker"] | None = None) -> list[MemberPublic]:
     return [MemberPublic.model_validate(m) for m in service.pool(league, side)]
