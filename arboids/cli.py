@@ -45,7 +45,10 @@ def _controller(name: str, side: Literal["defender", "attacker"]):
         )
     from arboids.policies.snapshot import load_controller
 
-    return load_controller(path)
+    try:
+        return load_controller(path)
+    except Exception as err:  # a foreign or broken snapshot can fail in any way torch or json allow
+        raise typer.BadParameter(f"--{side} {name!r} is not a loadable snapshot: {err}") from None
 
 
 @app.command()
@@ -168,6 +171,16 @@ def train(
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/<name>-<time>).")] = None,
 ):
     """Train a defender with RLlib SAC against the frozen APF attacker."""
+    import yaml
+
+    from arboids.league.errors import describe
+    from arboids.training.config import load_config
+
+    try:
+        load_config(config)  # a bad config is one line here, before Ray and torch start
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError) as err:
+        typer.secho(f"error: {describe(err)}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(2) from None
     from arboids.training import train as run_training
 
     typer.echo(f"run directory: {run_training(config, out)}")
