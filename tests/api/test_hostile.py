@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
@@ -10,7 +11,8 @@ import time
 import pytest
 import yaml
 from arboids.league import service
-from arboids.league.api.guard import MAX_BODY_BYTES
+from arboids.league.api import Settings
+from arboids.league.api.guard import MAX_BODY_BYTES, BodyGuard
 
 PASSWORD = "s3cret-pw"
 START = '{"kind": "start", "config": {"name": "beta", "phases": [{"side": "defender", "env_steps": 10}]%s}}'
@@ -221,3 +223,32 @@ def test_the_openapi_document_says_what_the_server_does(client):
     assert {"404", "409"} <= set(spec["paths"]["/leagues/{name}"]["get"]["responses"])
     accepted = spec["components"]["schemas"]["LeagueCreate"]["properties"]
     assert "name" in accepted and not {"root", "database_url"} & set(accepted)
+
+
+def test_no_byte_of_a_body_is_read_without_a_valid_token_or_within_an_oversize_length():
+    async def app(_scope, _receive, _send):
+        raise AssertionError("the app must not be reached")
+
+    def call(headers: dict[str, str]) -> tuple[int, int]:
+        """(status, receive calls) of one POST through the guard."""
+        reads, sent = [], []
+
+        async def receive():
+            reads.append(1)
+            return {"type": "http.request", "body": b" " * 65536, "more_body": True}
+
+        async def send(message):
+            sent.append(message)
+
+        scope = {"type": "http", "method": "POST", "path": "/jobs", "query_string": b"",
+                 "headers": [(k.lower().encode(), v.encode()) for k, v in headers.items()]}
+        guard = BodyGuard(app, settings=Settings(root="leagues", token="t" * 20))
+        asyncio.run(guard(scope, receive, send))
+        return sent[0]["status"], len(reads)
+
+    assert call({}) == (401, 0)
+    assert call({"Authorization": "Bearer wrong-token-wrong"}) == (403, 0)
+    assert call({"Authorization": "Bearer " + "t" * 20, "Content-Length": str(10**9)}) == (413, 0)
+    assert call({"Content-Length": str(10**9)}) == (413, 0)  # size first: no token needed
+    status, reads = call({"Authorization": "Bearer " + "t" * 20})  # a stream without a length
+    assert status == 413 and reads == MAX_BODY_BYTES // 65536 + 1  # stopped right at the cap

@@ -81,3 +81,23 @@ def test_a_saved_snapshot_is_imported_as_an_attacker(root, tmp_path):
     assert (member["side"], member["kind"], member["phase"]) == ("attacker", "attacker_sac", None)
     copied = root / "alpha" / "snapshots" / "mine"
     assert sorted(p.name for p in copied.iterdir()) == ["meta.json", "module.pt"]
+
+
+@pytest.mark.parametrize("linked", ["module.pt", "meta.json"])
+def test_a_snapshot_with_a_link_is_not_imported(root, tmp_path, linked):
+    from arboids.policies.kinds import module_spec
+    from arboids.policies.snapshot import save_snapshot
+
+    config = {"hidden": 16}
+    module = module_spec("attacker_sac", config, inference_only=True).build()
+    real = save_snapshot(module, "attacker_sac", config, tmp_path / "real")
+    linking = tmp_path / "linking"
+    linking.mkdir()
+    for name in ("module.pt", "meta.json"):
+        target = linking / name
+        target.symlink_to(real / name) if name == linked else target.write_bytes(
+            (real / name).read_bytes())
+    result = _run(root, "import", str(linking), "--name", "linked")
+    assert result.exit_code == 2 and f"{linked} is a link" in result.output
+    assert "linked" not in [m["name"] for m in json.loads(_run(root, "pool", "--json").output)]
+    assert not (root / "alpha" / "snapshots" / "linked").exists()
