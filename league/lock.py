@@ -5,7 +5,7 @@ it, running its phases, filling its matrix, evaluating, probing, importing. A se
 refused at once with `LeagueLocked`, which names the holder.
 
 The file `writer.lock` holds one record, `<pid> <host>`, and is emptied on release. A record
-whose process is gone is stale and is taken over: on this host that is a pid no longer alive.
+whose process is gone is stale and is taken over: on this host that is a pid no longer alive (or a zombie).
 A record written on another host is never judged from here (its pid means nothing here); if
 that process is gone, delete the file. Every read-modify-write of the record happens under
 `flock` on the file, so two processes that find the same stale record cannot both take it.
@@ -55,11 +55,21 @@ class Holder:
         except ProcessLookupError:
             return False
         except PermissionError:
-            return True  # alive, under another user
-        return True
+            pass  # it exists, under another user
+        return not _is_zombie(self.pid)
 
     def __str__(self) -> str:
         return f"pid {self.pid} on {self.host}"
+
+
+def _is_zombie(pid: int) -> bool:
+    """Killed but not reaped yet by its parent (as a job is until the API's watcher waits for
+    it): it writes nothing more. Known from /proc on Linux; elsewhere taken as alive."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rpartition(")")[2].split()[:1] == ["Z"]
 
 
 # The server's threads share one pid, so the record alone cannot tell two requests apart.

@@ -118,6 +118,7 @@ def create_league(config: LeagueConfig) -> LeagueHandle:
     """
     if config.database_url is None and os.environ.get(DATABASE_ENV):
         config = config.model_copy(update={"database_url": os.environ[DATABASE_ENV]})
+    _existing_config(config)  # a changed config is refused at once, even while a job writes
     try:
         config.directory.mkdir(parents=True)
         made = True
@@ -133,14 +134,21 @@ def create_league(config: LeagueConfig) -> LeagueHandle:
             raise
 
 
+def _existing_config(config: LeagueConfig) -> LeagueConfig | None:
+    """The stored config of the league `config` names (None if new); Conflict if it differs."""
+    if not (config.directory / LEAGUE_FILE).is_file():
+        return None
+    existing = _read_config(config.root, config.name)
+    if existing.config_hash() != config.config_hash():
+        raise Conflict(f"league {config.name!r} already exists with another config; choose a "
+                       f"new name or resume it")
+    return existing
+
+
 def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
-    stored = config.directory / LEAGUE_FILE
-    new = not stored.is_file()
+    existing = _existing_config(config)
+    new = existing is None
     if not new:
-        existing = _read_config(config.root, config.name)
-        if existing.config_hash() != config.config_hash():
-            raise Conflict(f"league {config.name!r} already exists with another config; choose "
-                           f"a new name or resume it")
         config = existing
     elif config.sampling.mode == "ensemble":
         raise LeagueError(f"sampling.mode=ensemble cannot start a league: its ensemble "
@@ -164,7 +172,7 @@ def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
         league_id = league.id
     if new:
         document = config.model_dump(mode="json", exclude={"root"}, exclude_none=True)
-        atomic_write_text(stored, yaml.safe_dump(document, sort_keys=False))
+        atomic_write_text(config.directory / LEAGUE_FILE, yaml.safe_dump(document, sort_keys=False))
     return LeagueHandle(config, sessions, league_id)
 
 

@@ -5,22 +5,26 @@ token check there would let anyone make the server read and parse whatever they 
 middleware runs first, in this order: a Content-Length over `MAX_BODY_BYTES` is refused (413)
 before anything else, so an oversize body is never even looked at; then a missing or wrong
 bearer token (401, 403), still before reading; then the body is read up to the cap (413 once a
-body sent without a length passes it), and handed on to the app.
+body sent without a length passes it), and handed on to the app. Every method but GET, HEAD and
+OPTIONS is guarded, on every route that takes it; a request no route takes goes on to the
+router, whose 404 or 405 reads no body either.
 """
 
 from __future__ import annotations
 
 import secrets
+from collections.abc import Sequence
 
 from fastapi import HTTPException, status
 from fastapi.responses import JSONResponse
 from starlette.datastructures import Headers
+from starlette.routing import BaseRoute, Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .settings import Settings
 
 MAX_BODY_BYTES = 1 << 20  # a league config is a few KiB
-SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})  # the only ones let through unguarded
+SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 
 
 def check_token(settings: Settings, authorization: str | None) -> None:
@@ -65,14 +69,20 @@ async def _read_body(receive: Receive) -> bytes | None:
 
 
 class BodyGuard:
-    """ASGI middleware guarding every request whose method is not one of SAFE_METHODS."""
+    """ASGI middleware guarding the requests that one of `routes` takes, unless their method
+    is one of SAFE_METHODS."""
 
-    def __init__(self, app: ASGIApp, settings: Settings):
+    def __init__(self, app: ASGIApp, settings: Settings, routes: Sequence[BaseRoute]):
         self.app = app
         self.settings = settings
+        self.routes = routes
+
+    def _guards(self, scope: Scope) -> bool:
+        return (scope["type"] == "http" and scope["method"] not in SAFE_METHODS
+                and any(route.matches(scope)[0] == Match.FULL for route in self.routes))
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or scope["method"] in SAFE_METHODS:
+        if not self._guards(scope):
             await self.app(scope, receive, send)
             return
         headers = Headers(scope=scope)

@@ -49,7 +49,7 @@ def create_app(settings: Settings) -> FastAPI:
 
     for module in (jobs, pool, ratings, matrix, evaluations):
         app.include_router(module.router)
-    app.add_middleware(BodyGuard, settings=settings)
+    app.add_middleware(BodyGuard, settings=settings, routes=app.router.routes)
     return app
 
 

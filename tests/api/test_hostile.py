@@ -11,7 +11,7 @@ import time
 import pytest
 import yaml
 from arboids.league import service
-from arboids.league.api import Settings
+from arboids.league.api import Settings, create_app
 from arboids.league.api.guard import MAX_BODY_BYTES, BodyGuard
 
 PASSWORD = "s3cret-pw"
@@ -191,6 +191,15 @@ def test_a_body_without_a_token_is_refused(client):
     assert response.status_code == 401
 
 
+@pytest.mark.parametrize("method, path, status", [
+    ("DELETE", "/jobs", 405), ("PUT", "/pool", 405), ("POST", "/ratings", 405),
+    ("POST", "/nowhere", 404),
+])
+def test_a_request_no_route_takes_gets_the_routers_answer(client, method, path, status):
+    response = client.request(method, path, content=b"x" * (2 * MAX_BODY_BYTES))
+    assert response.status_code == status
+
+
 def test_a_second_writer_gets_409_and_a_dead_one_frees_the_league(client, auth, league,
                                                                   idle_jobs):
     first = client.post("/jobs", json={"kind": "matrix"}, headers=auth)
@@ -242,7 +251,8 @@ def test_no_byte_of_a_body_is_read_without_a_valid_token_or_within_an_oversize_l
 
         scope = {"type": "http", "method": "POST", "path": "/jobs", "query_string": b"",
                  "headers": [(k.lower().encode(), v.encode()) for k, v in headers.items()]}
-        guard = BodyGuard(app, settings=Settings(root="leagues", token="t" * 20))
+        settings = Settings(root="leagues", token="t" * 20)
+        guard = BodyGuard(app, settings, routes=create_app(settings).router.routes)
         asyncio.run(guard(scope, receive, send))
         return sent[0]["status"], len(reads)
 

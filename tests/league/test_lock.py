@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import threading
+import time
 
 import pytest
 import yaml
@@ -42,11 +43,19 @@ def _writer(directory, go, hold_s=0.0, **env) -> subprocess.Popen:
     return process
 
 
+def _output(process: subprocess.Popen) -> str:
+    """The rest of what the writer printed, once it ended (read through the same buffer as
+    `ready` was: `communicate` would skip what that buffer already holds)."""
+    output = process.stdout.read().strip()
+    process.wait(60)
+    return output
+
+
 def test_of_two_concurrent_writer_processes_exactly_one_proceeds(tmp_path):
     go = tmp_path / "go"
     writers = [_writer(tmp_path, go, hold_s=3.0) for _ in range(2)]
     go.touch()
-    outputs = [w.communicate(timeout=60)[0].strip() for w in writers]
+    outputs = [_output(w) for w in writers]
     held = [w for w, output in zip(writers, outputs) if output == "held"]
     refused = [output for output in outputs if output.startswith("refused:")]
     assert len(held) == 1 and len(refused) == 1, outputs
@@ -109,7 +118,7 @@ def test_a_lock_handed_over_is_taken_by_that_process_only(tmp_path):
     go.touch()
     with league_lock(tmp_path):
         stranger = _writer(tmp_path, go)
-        assert stranger.communicate(timeout=60)[0].startswith("refused:")
+        assert _output(stranger).startswith("refused:")
         job = _writer(tmp_path, go, hold_s=1.0, **{HANDOVER_ENV: str(os.getpid())})
         assert job.stdout.readline().strip() == "held"
         hand_over(tmp_path, job.pid)
@@ -160,3 +169,17 @@ def test_a_league_is_not_created_while_another_process_writes_it(root):
         holder.kill()
         holder.wait()
     service.create_league(service.open_league(root, "alpha").config)  # free once it is gone
+
+
+def test_a_killed_holder_not_yet_reaped_does_not_block(tmp_path):
+    holder = _writer(tmp_path, tmp_path / "go", hold_s=60.0)
+    (tmp_path / "go").touch()
+    assert holder.stdout.readline().strip() == "held"
+    holder.send_signal(signal.SIGKILL)
+    while open(f"/proc/{holder.pid}/stat").read().rpartition(")")[2].split()[0] != "Z":
+        time.sleep(0.01)  # a zombie until waited for, as a job is until the API's watcher reaps it
+    try:
+        with league_lock(tmp_path):
+            pass
+    finally:
+        holder.wait()
