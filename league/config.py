@@ -22,6 +22,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    WithJsonSchema,
     model_validator,
 )
 
@@ -33,7 +34,8 @@ DATABASE_FILE = "league.db"
 
 Side = Literal["defender", "attacker"]
 
-# Upper bounds. Counts and seeds are stored in 32-bit integer columns (PostgreSQL's INTEGER), and
+# The league's own numbers are strict (no true for 1, no "10" for 10), as its JSON schema says.
+# Upper bounds: counts and seeds are stored in 32-bit integer columns (PostgreSQL's INTEGER), and
 # round r of a cell is stored under seed + r, so seeds stay far enough below 2**31 for every round.
 MAX_INTEGER = 2**31 - 1  # any integer anywhere in a league config
 MAX_ENV_STEPS = 1_000_000_000
@@ -49,7 +51,9 @@ def _valid_name(value: str) -> str:
     return value
 
 
-Name = Annotated[str, AfterValidator(_valid_name)]
+# The JSON schema states the rule the validator checks, so that a client can know it.
+Name = Annotated[str, AfterValidator(_valid_name),
+                 WithJsonSchema({"type": "string", "pattern": NAME_PATTERN})]
 
 
 class _Section(BaseModel):
@@ -60,10 +64,10 @@ class PhaseConfig(_Section):
     """One phase: `side` learns for `env_steps`, the other side is frozen."""
 
     side: Side = Field(description="Which side trains in this phase.")
-    env_steps: int = Field(gt=0, le=MAX_ENV_STEPS,
+    env_steps: int = Field(gt=0, le=MAX_ENV_STEPS, strict=True,
                            description="Environment steps the learner takes in this phase.")
     snapshot_every: int | None = Field(
-        None, gt=0, le=MAX_ENV_STEPS,
+        None, gt=0, le=MAX_ENV_STEPS, strict=True,
         description="Also snapshot the learner every this many steps inside the phase "
         "(the end of a phase is always snapshotted).",
     )
@@ -84,9 +88,9 @@ class SamplingConfig(_Section):
         "attacker ensemble's mixing weights.")
     weighting: Literal["hard", "var"] = Field(
         "hard", description="PFSP weighting: hard (1-p)^k or var p(1-p), p = learner win rate.")
-    k: float = Field(2.0, gt=0, le=100, description="Exponent of the hard PFSP weighting.")
+    k: float = Field(2.0, gt=0, le=100, strict=True, description="Exponent of the hard PFSP weighting.")
     window: int = Field(
-        100, gt=0, le=MAX_EPISODES,
+        100, gt=0, le=MAX_EPISODES, strict=True,
         description="Recent training episodes per opponent behind the win rate p.")
     ensemble: Name | None = Field(None, description="Ensemble name, required by mode=ensemble.")
 
@@ -100,11 +104,12 @@ class SamplingConfig(_Section):
 class EvaluationConfig(_Section):
     """Cross-play matrix evaluation: the same seeds for every cell."""
 
-    episodes_per_cell: int = Field(100, gt=0, le=MAX_EPISODES,
+    episodes_per_cell: int = Field(100, gt=0, le=MAX_EPISODES, strict=True,
                                    description="Episodes per matrix cell per round.")
-    seed: int = Field(0, ge=0, le=MAX_SEED,
+    seed: int = Field(0, ge=0, le=MAX_SEED, strict=True,
                       description="Base seed; round r of a cell plays seed + r.")
-    batch: int = Field(1024, gt=0, le=65_536, description="Episodes simulated at once by one task.")
+    batch: int = Field(1024, gt=0, le=65_536, strict=True,
+                       description="Episodes simulated at once by one task.")
 
 
 class LeagueConfig(_Section):

@@ -152,7 +152,7 @@ class MatrixJob(_Request):
 
     kind: Literal["matrix"]
     league: Name | None = None
-    episodes: int | None = Field(None, gt=0, le=MAX_EPISODES,
+    episodes: int | None = Field(None, gt=0, le=MAX_EPISODES, strict=True,
                                  description="Episodes per cell to reach.")
 
 
@@ -162,7 +162,8 @@ class ExploitJob(_Request):
     kind: Literal["exploit"]
     league: Name | None = None
     defender: Name
-    steps: int = Field(gt=0, le=MAX_ENV_STEPS, description="Env steps to train the probe attacker.")
+    steps: int = Field(gt=0, le=MAX_ENV_STEPS, strict=True,
+                       description="Env steps to train the probe attacker.")
 
 
 JobCreate = Annotated[StartJob | ResumeJob | MatrixJob | ExploitJob, Field(discriminator="kind")]

@@ -28,8 +28,13 @@ def league(root):
 
 
 @pytest.fixture
-def client(root, league):
-    with TestClient(create_app(Settings(root=root, token=TOKEN))) as test_client:
+def app(root, league):
+    return create_app(Settings(root=root, token=TOKEN))
+
+
+@pytest.fixture
+def client(app):
+    with TestClient(app) as test_client:
         yield test_client
 
 

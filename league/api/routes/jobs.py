@@ -1,4 +1,6 @@
-from fastapi import APIRouter, status
+from typing import Annotated
+
+from fastapi import APIRouter, Path, status
 
 from ... import service
 from ..deps import LEAGUE_ERRORS, POST_ERRORS, LeagueDep, SettingsDep, TokenRequired
@@ -45,6 +47,7 @@ def list_jobs(league: LeagueDep) -> list[JobPublic]:
 
 
 @router.get("/jobs/{job_id}", response_model=JobPublic, responses=error_responses(404, 422))
-def get_job(job_id: str, settings: SettingsDep) -> JobPublic:
+def get_job(job_id: Annotated[str, Path(pattern=service.JOB_ID_PATTERN)],
+            settings: SettingsDep) -> JobPublic:
     league, job = service.find_job(settings.root, job_id)
     return job_public(league.name, job)

@@ -1,0 +1,48 @@
+"""Schemathesis against the served OpenAPI document: for every operation, generated requests that
+fit the document (positive) and that break it (negative) must be answered as the document says:
+no 5xx, a listed status code, a body of the listed schema, bad data refused. Jobs only sleep
+(`idle_jobs`), so a valid generated job trains nothing. Run with -s to see the case counts.
+
+Cases are drawn with Hypothesis directly (schemathesis's pytest plugin does not run on this
+pytest), a bounded number per operation and mode.
+"""
+
+from __future__ import annotations
+
+import pytest
+import schemathesis
+from arboids.league.api import Settings, create_app
+from hypothesis import HealthCheck, given, settings
+from schemathesis import GenerationMode
+from schemathesis.checks import positive_data_acceptance
+
+EXAMPLES = 50  # per operation and mode: bounded, the suite runs on two shared cores
+DOCUMENT = create_app(Settings(root="leagues", token="t" * 16)).openapi()
+# (operation, mode): an operation with no parameter and no body has nothing to break.
+CASES = [(f"{method.upper()} {path}", mode) for path, item in DOCUMENT["paths"].items()
+         for method, operation in item.items() for mode in GenerationMode
+         if mode is GenerationMode.POSITIVE or {"parameters", "requestBody"} & operation.keys()]
+# A job body that fits the document may still be refused, as the document lists: 400 once a
+# generated start job made the league ambiguous, 409 while another job writes, 422 for rules
+# JSON Schema cannot state (snapshot_every <= env_steps, agility low <= high, ...).
+STATE_DEPENDENT = {"POST /jobs"}
+
+
+@pytest.mark.parametrize("label, mode", CASES,
+                         ids=[f"{label} {mode.value}" for label, mode in CASES])
+def test_the_api_answers_as_its_openapi_document_says(app, auth, idle_jobs, label, mode):
+    operation = schemathesis.openapi.from_asgi("/openapi.json", app).find_operation_by_label(label)
+    cases = 0
+
+    @given(case=operation.as_strategy(generation_mode=mode))
+    @settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    def answers(case) -> None:
+        nonlocal cases
+        cases += 1
+        case.call_and_validate(headers=auth, excluded_checks=[positive_data_acceptance]
+                               if label in STATE_DEPENDENT else None)
+
+    answers()
+    print(f"{label} ({mode.value}): {cases} cases")
+    assert cases > 0
