@@ -197,13 +197,13 @@ def serve(
     from pydantic import ValidationError
 
     from arboids.league.api import serve as run_server
+    from arboids.league.errors import describe
 
     try:
         run_server(host=host, port=port, root=root)
     except ValidationError as err:
-        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
-        typer.secho(f"error: invalid server settings ({problems}); ARBOIDS_API_TOKEN must be at "
-                    "least 16 characters", err=True, fg=typer.colors.RED)
+        typer.secho(f"error: invalid server settings ({describe(err)}); ARBOIDS_API_TOKEN must "
+                    "be at least 16 characters", err=True, fg=typer.colors.RED)
         raise typer.Exit(2) from None
 
 

@@ -147,13 +147,11 @@ def _existing_config(config: LeagueConfig) -> LeagueConfig | None:
 
 def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
     existing = _existing_config(config)
-    new = existing is None
-    if not new:
-        config = existing
-    elif config.sampling.mode == "ensemble":
+    if existing is None and config.sampling.mode == "ensemble":
         raise LeagueError(f"sampling.mode=ensemble cannot start a league: its ensemble "
                           f"{config.sampling.ensemble!r} would mix members of a pool that does "
                           f"not exist yet; start with another mode (pfsp, uniform or latest)")
+    config = existing or config
     sessions = _sessions(config.resolved_database_url)
     with sessions.begin() as session:
         league = repository.get_league(session=session, name=config.name)
@@ -170,7 +168,7 @@ def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
         repository.ensure_phases(session=session, league_id=league.id,
                                  plan=[(p.side, p.env_steps) for p in config.phases])
         league_id = league.id
-    if new:
+    if existing is None:
         document = config.model_dump(mode="json", exclude={"root"}, exclude_none=True)
         atomic_write_text(config.directory / LEAGUE_FILE, yaml.safe_dump(document, sort_keys=False))
     return LeagueHandle(config, sessions, league_id)
