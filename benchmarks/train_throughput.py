@@ -1,20 +1,30 @@
-"""Training throughput: RLlib pipeline (LeagueSAC) vs a plain PyTorch SAC loop, one run.
+"""Training throughput of the engine (`arboids.training`), one run, one box.
 
-Both train the same module (same network, batch size and update-to-data ratio, from the
-config) against APF; each first fills its replay (untimed), then runs for `--seconds`:
-    rllib  `algo.train()` iterations: env runner + connectors + flat replay + Learner
-    torch  a CleanRL-style loop: batched core env (envs_per_runner rows), the module's own
-           forward passes, three Adam backward passes (critics, actor, alpha), Polyak targets
+Default mode: the engine against a plain PyTorch SAC loop on the same settings (the ratio of
+their update rates shows what RLlib's machinery costs):
+    rllib  `algo.train()` iterations: batched env runner, flat replay, RLlib's SAC Learner
+    torch  a CleanRL-style loop: the batched core (envs_per_runner rows), the module's own
+           forward passes, one backward pass (critics + actor + alpha), Polyak targets
+`--end-to-end`: the engine's env steps per second against the old path (the last commit before
+the batched engine, run from `git archive` in a subprocess), with the split of the engine's
+time per env step (policy forward, opponent inference, simulator, learner) and the
+learner-only limit: the learner's update rate (replay batch -> `learner_group.update`) divided
+by the updates per env step, the rate at which sampling would cost nothing.
+Each measurement first fills a batch of replay (untimed), then runs for `--seconds`.
 Usage:
     python benchmarks/train_throughput.py [--config configs/quick.yaml] [--seconds 60] [--json]
-    --stock-step   measure RLlib's stock SAC training_step (episode replay buffer, learner
-                   connector) instead of LeagueSAC's, with the same modules (a lever's baseline)
+    python benchmarks/train_throughput.py --end-to-end [--old-rev 6209106] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
+import tarfile
+import tempfile
+import textwrap
 import time
 from pathlib import Path
 
@@ -25,46 +35,96 @@ from arboids.envs import core
 from arboids.envs.outcomes import Outcome
 from arboids.envs.rollout import apf_attacker
 from arboids.policies.kinds import module_spec
-from ray.rllib.algorithms.dqn.dqn import calculate_rr_weights
-from ray.rllib.algorithms.sac import SAC
 from ray.rllib.core.columns import Columns
-from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
 
-from arboids.training.algorithm import LeagueSAC, build_config
 from arboids.training.config import TrainConfig, load_config
 from arboids.training.replay import FlatReplay
+from arboids.training.train import build_trainer
+
+REPO = Path(__file__).resolve().parents[1]
+OLD_REV = "6209106"  # the last commit with the per-episode RLlib env runner path
 
 
-class StockStepSAC(LeagueSAC):
-    """LeagueSAC's modules and learner with RLlib's own SAC training_step (episode replay
-    buffer, learner connector; `training_intensity` sets the same update-to-data ratio)."""
-
-    def training_step(self):
-        SAC.training_step(self)
-        self.env_steps = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
-        if self.env_steps >= self.config.num_steps_sampled_before_learning_starts:
-            self.updates += calculate_rr_weights(self.config)[1]
+def filled_engine(cfg: TrainConfig):
+    algo = build_trainer(cfg)
+    while algo.updates == 0:
+        algo.train()
+    return algo
 
 
-def rllib_rates(cfg: TrainConfig, seconds: float, stock_step: bool) -> dict:
-    config = build_config(cfg)
-    if stock_step:
-        config.algo_class = StockStepSAC
-        config.training(replay_buffer_config={"type": "MultiAgentEpisodeReplayBuffer",
-                                              "capacity": cfg.sac.buffer_size},
-                        training_intensity=cfg.sac.updates_per_step * cfg.sac.batch_size)
-    algo = config.build_algo()
+def engine_rates(cfg: TrainConfig, seconds: float) -> dict:
+    """End-to-end env steps/s and updates/s of `algo.train()`, with the time split per env step."""
+    algo = filled_engine(cfg)
     try:
-        while algo.updates == 0:
-            algo.train()
+        runner = algo.env_runner
+        before = {**runner.seconds, **algo.seconds}
         start, steps, updates = time.perf_counter(), algo.env_steps, algo.updates
         while time.perf_counter() - start < seconds:
             algo.train()
         elapsed = time.perf_counter() - start
-        return {"env_steps_per_s": (algo.env_steps - steps) / elapsed,
-                "updates_per_s": (algo.updates - updates) / elapsed}
+        steps, updates = algo.env_steps - steps, algo.updates - updates
+        spent = {k: v - before[k] for k, v in {**runner.seconds, **algo.seconds}.items()}
+        split = {f"{k}_us_per_env_step": 1e6 * v / steps for k, v in spent.items()}
+        split["other_us_per_env_step"] = 1e6 * (elapsed - sum(spent.values())) / steps
+        return {"env_steps_per_s": steps / elapsed, "updates_per_s": updates / elapsed,
+                "split": split, "learner_updates_per_s": learner_rate(algo, cfg, seconds / 3)}
     finally:
         algo.stop()
+
+
+def learner_rate(algo, cfg: TrainConfig, seconds: float) -> float:
+    """Updates/s of the learner alone: replay batches into the learner as the engine hands them
+    over (`update_learner`, the updates of one env-runner sample per call), nothing else."""
+    per_call = max(1, round(cfg.runners.envs_per_runner * cfg.runners.rollout_fragment_length
+                            * cfg.sac.updates_per_step))
+    start, count = time.perf_counter(), 0
+    while time.perf_counter() - start < seconds:
+        algo.update_learner(per_call)
+        count += per_call
+    return count / (time.perf_counter() - start)
+
+
+OLD_PATH_SCRIPT = textwrap.dedent("""
+    import json, sys, ray, torch
+    from pathlib import Path
+    sys.path[:0] = ["", "benchmarks"]
+    import arboids.policies  # the old tree's, not the installed one
+    assert Path(arboids.policies.__file__).resolve().is_relative_to(Path.cwd().resolve())
+    import train_throughput as old
+    from arboids.training.config import load_config
+    cfg = load_config("configs/quick.yaml")
+    cfg = cfg.model_copy(update={{"sac": cfg.sac.model_copy(update={{"warmup_steps": 0}})}})
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.runners.torch_threads)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    print("RESULT", json.dumps(old.rllib_rates(cfg, {seconds}, False)))
+""")
+
+
+def old_path_rates(rev: str, seconds: float) -> dict:
+    """The old path's `algo.train()` rates: its own code and quick.yaml, from `git archive`.
+
+    The old tree is made importable under the `arboids` namespace the way pyproject maps it
+    (envs/, policies/, league/ linked inside its arboids/); it runs from the old tree, so its
+    `arboids` comes first on sys.path, ahead of the installed editable package.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "old"
+        tree.mkdir()
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True,
+                                 capture_output=True).stdout
+        archive_path = Path(tmp) / "old.tar"
+        archive_path.write_bytes(archive)
+        with tarfile.open(archive_path) as tar:
+            tar.extractall(tree, filter="data")
+        for package in ("envs", "policies", "league"):
+            (tree / "arboids" / package).symlink_to(tree / package)
+        done = subprocess.run([sys.executable, "-c", OLD_PATH_SCRIPT.format(seconds=seconds)],
+                              cwd=tree, capture_output=True, text=True)
+        lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
+        if done.returncode != 0 or not lines:
+            raise RuntimeError(f"the old path ({rev}) failed:\n{done.stderr[-3000:]}")
+        return {**json.loads(lines[-1][len("RESULT "):]), "rev": rev}
 
 
 def sac_update(module, optimizers, log_alpha, batch, cfg: TrainConfig) -> None:
@@ -94,8 +154,7 @@ def torch_rates(cfg: TrainConfig, seconds: float) -> dict:
     module.make_target_networks()
     log_alpha = torch.zeros(1, requires_grad=True)
     params = lambda *parts: [p for part in parts for p in part.parameters()]  # noqa: E731
-    optimizers = [torch.optim.Adam(params(module.qf_encoder, module.qf, module.qf_twin_encoder,
-                                          module.qf_twin), lr=sac.critic_lr),
+    optimizers = [torch.optim.Adam(module.critic_parameters(), lr=sac.critic_lr),
                   torch.optim.Adam(params(module.pi_encoder, module.pi), lr=sac.actor_lr),
                   torch.optim.Adam([log_alpha], lr=sac.alpha_lr)]
     rng = np.random.default_rng(cfg.seed)
@@ -144,44 +203,65 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", type=Path, default=Path("configs/quick.yaml"))
-    parser.add_argument("--seconds", type=float, default=60.0, help="timed seconds per pipeline")
-    parser.add_argument("--stock-step", action="store_true")
+    parser.add_argument("--seconds", type=float, default=60.0, help="timed seconds per measurement")
     parser.add_argument("--envs", type=int, default=None,
-                        help="vectorised envs per runner (default: the config's runners.envs_per_runner)")
+                        help="episodes per env runner (default: the config's runners.envs_per_runner)")
+    parser.add_argument("--end-to-end", action="store_true",
+                        help="the engine against the old path, with the time split per env step")
+    parser.add_argument("--old-rev", default=OLD_REV, help="git revision of the old path")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     cfg = load_config(args.config)
-    # Both pipelines start learning after one batch of transitions.
+    # Every measurement starts learning after one batch of transitions.
     cfg = cfg.model_copy(update={"sac": cfg.sac.model_copy(update={"warmup_steps": 0})})
     if args.envs is not None:
-        if args.envs < 1:
-            parser.error(f"--envs must be at least 1, got {args.envs}")
+        if not 1 <= args.envs <= 4096:
+            parser.error(f"--envs must be in 1..4096, got {args.envs}")
         runners = cfg.runners.model_copy(update={"envs_per_runner": args.envs})
         cfg = cfg.model_copy(update={"runners": runners})
+    if not 1 <= args.seconds <= 3600:
+        parser.error(f"--seconds must be in 1..3600, got {args.seconds}")
     torch.manual_seed(cfg.seed)
-    torch.set_num_threads(cfg.runners.torch_threads)  # both pipelines (LeagueSAC sets it too)
+    torch.set_num_threads(cfg.runners.torch_threads)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    rllib = rllib_rates(cfg, args.seconds, args.stock_step)
-    plain = torch_rates(cfg, args.seconds)
+    engine = engine_rates(cfg, args.seconds)
     ray.shutdown()
-    report = {
-        "rllib_updates_per_s": rllib["updates_per_s"],
-        "torch_updates_per_s": plain["updates_per_s"],
-        "ratio": rllib["updates_per_s"] / plain["updates_per_s"],
-        "rllib_env_steps_per_s": rllib["env_steps_per_s"],
-        "torch_env_steps_per_s": plain["env_steps_per_s"],
-        "settings": {"config": str(args.config), "policy": cfg.defender, "hidden": cfg.model.hidden,
-                     "batch_size": cfg.sac.batch_size, "updates_per_step": cfg.sac.updates_per_step,
-                     "n_defenders": cfg.env.n_defenders, "envs_per_runner": cfg.runners.envs_per_runner,
-                     "rollout_fragment_length": cfg.runners.rollout_fragment_length,
-                     "seconds": args.seconds, "stock_step": args.stock_step,
-                     "torch_threads": torch.get_num_threads()},
-    }
+    settings = {"config": str(args.config), "policy": cfg.defender, "hidden": cfg.model.hidden,
+                "batch_size": cfg.sac.batch_size, "updates_per_step": cfg.sac.updates_per_step,
+                "n_defenders": cfg.env.n_defenders, "envs_per_runner": cfg.runners.envs_per_runner,
+                "rollout_fragment_length": cfg.runners.rollout_fragment_length,
+                "seconds": args.seconds, "torch_threads": torch.get_num_threads()}
+    limit = engine["learner_updates_per_s"] / cfg.sac.updates_per_step
+    if args.end_to_end:
+        old = old_path_rates(args.old_rev, args.seconds)
+        report = {"end_to_end": {
+            "new_env_steps_per_s": engine["env_steps_per_s"],
+            "old_env_steps_per_s": old["env_steps_per_s"],
+            "speedup": engine["env_steps_per_s"] / old["env_steps_per_s"],
+            "new_updates_per_s": engine["updates_per_s"], "old_updates_per_s": old["updates_per_s"],
+            "learner_only_limit_env_steps_per_s": limit,
+            "fraction_of_limit": engine["env_steps_per_s"] / limit,
+            "old_rev": old["rev"]}, "split": engine["split"], "settings": settings}
+    else:
+        plain = torch_rates(cfg, args.seconds)
+        report = {"rllib_updates_per_s": engine["updates_per_s"],
+                  "torch_updates_per_s": plain["updates_per_s"],
+                  "ratio": engine["updates_per_s"] / plain["updates_per_s"],
+                  "rllib_env_steps_per_s": engine["env_steps_per_s"],
+                  "torch_env_steps_per_s": plain["env_steps_per_s"],
+                  "learner_only_limit_env_steps_per_s": limit,
+                  "split": engine["split"], "settings": settings}
     if args.json:
         print(json.dumps(report))
     else:
         for key, value in report.items():
-            print(f"{key:>24}: {value:.3f}" if isinstance(value, float) else f"{key:>24}: {value}")
+            if isinstance(value, dict):
+                print(f"{key}:")
+                for inner, number in value.items():
+                    print(f"  {inner:>36}: {number:.3f}" if isinstance(number, float) else
+                          f"  {inner:>36}: {number}")
+            else:
+                print(f"{key:>24}: {value:.3f}")
 
 
 if __name__ == "__main__":

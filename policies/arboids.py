@@ -52,8 +52,8 @@ class ARBoidsHead(nn.Module):
 class ARBoidsModule(SACModule):
     stored_action_space = gym.spaces.Box(np.array([-1, -1, 0], np.float32), np.ones(3, np.float32))
 
-    def build_encoder(self, hidden: int, action_dim: int) -> nn.Module:
-        return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim)
+    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
+        return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim, copies=copies)
 
     def build_head(self, hidden: int) -> nn.Module:
         return ARBoidsHead(hidden, self.settings["log_std_min"], self.settings["log_std_max"],
@@ -63,8 +63,9 @@ class ARBoidsModule(SACModule):
         """The adapter's weights (the learner may give them their own optimizer)."""
         return [*self.pi.adapter_in.parameters(), *self.pi.adapter_out.parameters()]
 
-    def policy(self, obs: torch.Tensor, sample: bool, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
-        features = self.pi_encoder(obs)
+    def policy(self, obs: torch.Tensor, sample: bool, explore: bool,
+               features=None) -> tuple[torch.Tensor, torch.Tensor]:
+        features = self.pi_encoder(self.features(obs) if features is None else features)
         a_drl, logp = self.pi.gaussian(features, sample)
         if self.settings["theta_detached"]:  # theta's gradient then trains the adapter alone
             theta = self.pi.theta(features.detach(), a_drl.detach(), obs[..., A_BOIDS])

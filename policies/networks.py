@@ -12,6 +12,10 @@ Encoders follow SPEC section 6: s_AT -> FC(H/2); s_Boids -> FC(H/2) (when used);
 one shared FC(H/4), averaged over teammates (zeros when there are none); an optional action
 embedding FC(H/4) for critics; then FC(H) -> FC(H). LeakyReLU throughout. Because teammates
 are averaged, one set of weights serves any team size n.
+
+The scaling is an encoder's `features(obs)`, kept apart from `forward(features, action)`: SAC's
+update runs eight encoder passes over two observation batches, and computes the features of
+each batch once.
 """
 
 from __future__ import annotations
@@ -58,52 +62,105 @@ def attacker_features(obs: torch.Tensor) -> torch.Tensor:
     return torch.cat([_triples(pairs, pairs[..., 0] / scale), seen], -1)
 
 
-def _dense(n_in: int, n_out: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(n_in, n_out), nn.LeakyReLU())
+class StackedLinear(nn.Module):
+    """`copies` independent linear layers run as one batched matmul.
 
+    (copies, ..., n_in) -> (copies, ..., n_out). SAC's twin critics are two copies of one
+    network: stacking their layers halves the number of small matmuls an update runs, which on
+    a CPU costs as much as the arithmetic. Initialised as `nn.Linear` is (uniform within
+    1/sqrt(n_in)).
+    """
 
-class DefenderEncoder(nn.Module):
-    """Defender observation (and optionally an action) -> decision features of width H."""
-
-    def __init__(self, hidden: int, use_boids: bool, action_dim: int = 0):
+    def __init__(self, n_in: int, n_out: int, copies: int):
         super().__init__()
-        self.use_boids = use_boids
-        self.s_at = _dense(S_AT_FEATURES, hidden // 2)
-        self.s_boids = _dense(S_BOIDS_FEATURES, hidden // 2) if use_boids else None
-        self.teammate = _dense(TEAMMATE_FEATURES, hidden // 4)
-        self.action = _dense(action_dim, hidden // 4) if action_dim else None
-        width = hidden // 2 * (2 if use_boids else 1) + hidden // 4 * (2 if action_dim else 1)
-        self.trunk = nn.Sequential(_dense(width, hidden), _dense(hidden, hidden))
+        bound = 1.0 / math.sqrt(n_in)
+        self.weight = nn.Parameter(torch.empty(copies, n_in, n_out).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(copies, 1, n_out).uniform_(-bound, bound))
 
-    def forward(self, obs: torch.Tensor, action: torch.Tensor | None = None) -> torch.Tensor:
-        s_at, s_boids, mates = defender_features(obs)
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        rows = x.reshape(x.shape[0], -1, x.shape[-1])
+        return torch.baddbmm(self.bias, rows, self.weight).reshape(*x.shape[:-1], -1)
+
+
+def _dense(n_in: int, n_out: int, copies: int | None = None) -> nn.Sequential:
+    layer = nn.Linear(n_in, n_out) if copies is None else StackedLinear(n_in, n_out, copies)
+    return nn.Sequential(layer, nn.LeakyReLU())
+
+
+class _Encoder(nn.Module):
+    """What both encoders share.
+
+    `copies`: None for one network; 2 for the twin critics, whose inputs are broadcast to a
+    leading axis of 2 and whose outputs keep it. The pass is split in two, `observe` (the
+    observation's embeddings, concatenated) and `decide` (the action's embedding, then the
+    trunk), so that SAC's update can score a second action against an observation it has
+    already embedded.
+    """
+
+    action: nn.Module | None
+    trunk: nn.Module
+
+    def __init__(self, copies: int | None):
+        super().__init__()
+        self.copies = copies
+
+    def spread(self, x: torch.Tensor) -> torch.Tensor:
+        return x if self.copies is None else x.expand(self.copies, *x.shape)
+
+    def observe(self, features) -> torch.Tensor:
+        raise NotImplementedError
+
+    def decide(self, observed: torch.Tensor, action: torch.Tensor | None = None) -> torch.Tensor:
+        if self.action is not None:
+            observed = torch.cat([observed, self.action(self.spread(action))], -1)
+        return self.trunk(observed)
+
+    def forward(self, features, action: torch.Tensor | None = None) -> torch.Tensor:
+        return self.decide(self.observe(features), action)
+
+
+class DefenderEncoder(_Encoder):
+    """Scaled defender observation (and optionally an action) -> decision features of width H."""
+
+    features = staticmethod(defender_features)
+
+    def __init__(self, hidden: int, use_boids: bool, action_dim: int = 0, copies: int | None = None):
+        super().__init__(copies)
+        self.use_boids = use_boids
+        self.s_at = _dense(S_AT_FEATURES, hidden // 2, copies)
+        self.s_boids = _dense(S_BOIDS_FEATURES, hidden // 2, copies) if use_boids else None
+        self.teammate = _dense(TEAMMATE_FEATURES, hidden // 4, copies)
+        self.action = _dense(action_dim, hidden // 4, copies) if action_dim else None
+        width = hidden // 2 * (2 if use_boids else 1) + hidden // 4 * (2 if action_dim else 1)
+        self.trunk = nn.Sequential(_dense(width, hidden, copies), _dense(hidden, hidden, copies))
+        self.teammate_width = hidden // 4
+
+    def observe(self, features: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        s_at, s_boids, mates = (self.spread(x) for x in features)
         parts = [self.s_at(s_at)]
         if self.use_boids:
             parts.append(self.s_boids(s_boids))
         if mates.shape[-2]:
             parts.append(self.teammate(mates).mean(-2))
         else:  # n = 1: the mean over no teammates is taken as zero
-            parts.append(obs.new_zeros(*obs.shape[:-1], self.teammate[0].out_features))
-        if self.action is not None:
-            parts.append(self.action(action))
-        return self.trunk(torch.cat(parts, -1))
+            parts.append(s_at.new_zeros(*s_at.shape[:-1], self.teammate_width))
+        return torch.cat(parts, -1)
 
 
-class AttackerEncoder(nn.Module):
-    """Attacker observation (and optionally an action) -> features of width H."""
+class AttackerEncoder(_Encoder):
+    """Scaled attacker observation (and optionally an action) -> features of width H."""
 
-    def __init__(self, hidden: int, action_dim: int = 0):
-        super().__init__()
-        self.obs = _dense(ATTACKER_FEATURES, hidden // 2)
-        self.action = _dense(action_dim, hidden // 4) if action_dim else None
+    features = staticmethod(attacker_features)
+
+    def __init__(self, hidden: int, action_dim: int = 0, copies: int | None = None):
+        super().__init__(copies)
+        self.obs = _dense(ATTACKER_FEATURES, hidden // 2, copies)
+        self.action = _dense(action_dim, hidden // 4, copies) if action_dim else None
         width = hidden // 2 + (hidden // 4 if action_dim else 0)
-        self.trunk = nn.Sequential(_dense(width, hidden), _dense(hidden, hidden))
+        self.trunk = nn.Sequential(_dense(width, hidden, copies), _dense(hidden, hidden, copies))
 
-    def forward(self, obs: torch.Tensor, action: torch.Tensor | None = None) -> torch.Tensor:
-        parts = [self.obs(attacker_features(obs))]
-        if self.action is not None:
-            parts.append(self.action(action))
-        return self.trunk(torch.cat(parts, -1))
+    def observe(self, features: torch.Tensor) -> torch.Tensor:
+        return self.obs(self.spread(features))
 
 
 class SquashedGaussian(nn.Module):

@@ -1,10 +1,11 @@
 """The SAC RLModule every learned policy builds on, plus vanilla SAC and the attacker's SAC.
 
-A module has an actor (`pi_encoder` -> `pi`) and twin critics (`qf_encoder` -> `qf`,
-`qf_twin_encoder` -> `qf_twin`), the attribute names RLlib's `SACTorchLearner` builds its four
-optimizers from, and it produces exactly the forward-train outputs that learner's continuous
-loss reads (`qf_preds`, `qf_twin_preds`, `q_curr`, `q_target_next`, `logp_resampled`,
-`logp_next_resampled`). The learner itself stays stock.
+A module has an actor (`pi_encoder` -> `pi`) and twin critics held as one stacked network
+(`qf_encoder` -> `qf`, every layer carrying both critics' weights: `networks.StackedLinear`),
+and it produces exactly the forward-train outputs RLlib's `SACTorchLearner` continuous loss
+reads (`qf_preds`, `qf_twin_preds`, `q_curr`, `q_target_next`, `logp_resampled`,
+`logp_next_resampled`). The learner's optimizers are built from these attributes
+(`arboids.training.algorithm.LeagueSACLearner`).
 
 Two actions per step:
     Columns.ACTIONS          the *stored* action: what replay holds and the critics score
@@ -31,10 +32,11 @@ from ray.rllib.algorithms.sac.sac_learner import QF_PREDS, QF_TWIN_PREDS
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.learner.utils import make_target_network
 from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, QNetAPI, TargetNetworkAPI
+from ray.rllib.core.rl_module.rl_module import RLModule
 from ray.rllib.core.rl_module.torch.torch_rl_module import TorchRLModule
 from torch import nn
 
-from .networks import AttackerEncoder, DefenderEncoder, SquashedGaussian
+from .networks import AttackerEncoder, DefenderEncoder, SquashedGaussian, StackedLinear
 
 DEFAULT_MODEL_CONFIG: dict[str, Any] = {
     "hidden": 512,  # H of SPEC section 6 (release size)
@@ -46,6 +48,10 @@ DEFAULT_MODEL_CONFIG: dict[str, Any] = {
 }
 
 THRUST_SPACE = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+CRITICS = ("qf_encoder", "qf")  # the twin critics' encoder and head, both stacked
+# Optional batch keys of the critics' helpers: what an update has already computed.
+FEATURES = "features"  # the scaled observation (`networks`)
+OBSERVED = "observed"  # the twin critics' embedding of the observation
 
 
 class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
@@ -61,22 +67,26 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         self.pi = self.build_head(hidden)
         if not self.inference_only:
             action_dim = self.stored_action_space.shape[0]
-            self.qf_encoder = self.build_encoder(hidden, action_dim)
-            self.qf = nn.Linear(hidden, 1)
-            self.qf_twin_encoder = self.build_encoder(hidden, action_dim)
-            self.qf_twin = nn.Linear(hidden, 1)
+            self.qf_encoder = self.build_encoder(hidden, action_dim, copies=2)
+            self.qf = StackedLinear(hidden, 1, copies=2)
         self.uniform_exploration = False
 
     # ---- what subclasses vary ---------------------------------------------------------------
-    def build_encoder(self, hidden: int, action_dim: int) -> nn.Module:
+    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
+        """The actor's encoder (action_dim 0), or the twin critics' (copies=2)."""
         raise NotImplementedError
 
     def build_head(self, hidden: int) -> nn.Module:
         return SquashedGaussian(hidden, self.settings["log_std_min"], self.settings["log_std_max"])
 
-    def policy(self, obs: torch.Tensor, sample: bool, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
-        """(stored action, log-probability of its a_DRL part)."""
-        return self.pi(self.pi_encoder(obs), sample)
+    def features(self, obs: torch.Tensor):
+        """The scaled inputs every encoder of this module reads (`networks`)."""
+        return self.pi_encoder.features(obs)
+
+    def policy(self, obs: torch.Tensor, sample: bool, explore: bool,
+               features=None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(stored action, log-probability of its a_DRL part); `features` of obs if known."""
+        return self.pi(self.pi_encoder(self.features(obs) if features is None else features), sample)
 
     def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
         """The executed thrust command for a stored action."""
@@ -100,66 +110,77 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
             action = self.policy(obs, sample=True, explore=True)[0]
         return self._act(obs, action)
 
+    def forward_train(self, batch: dict, **kwargs) -> dict:
+        # RLlib's torch module calls `self.train()` on every call: a walk over every submodule,
+        # ~0.5 ms of a ~10 ms update here. No layer of ours acts differently in train mode, so
+        # the mode is set only when it is not set yet.
+        if not self.training:
+            self.train()
+        return RLModule.forward_train(self, batch, **kwargs)
+
     def _forward_train(self, batch: dict, **kwargs) -> dict:
-        obs, next_obs = batch[Columns.OBS], batch[Columns.NEXT_OBS]
-        out = {
-            QF_PREDS: self._q(self.qf_encoder, self.qf, obs, batch[Columns.ACTIONS]),
-            QF_TWIN_PREDS: self._q(self.qf_twin_encoder, self.qf_twin, obs, batch[Columns.ACTIONS]),
-        }
-        action, out["logp_resampled"] = self.policy(obs, sample=True, explore=False)
-        # The actor's loss needs dQ/d(action) but must not move the critics.
+        obs, next_obs, stored = batch[Columns.OBS], batch[Columns.NEXT_OBS], batch[Columns.ACTIONS]
+        now, then = self.features(obs), self.features(next_obs)
+        observed = self.qf_encoder.observe(now)
+        out = dict(zip((QF_PREDS, QF_TWIN_PREDS),
+                       self.qf(self.qf_encoder.decide(observed, stored)).squeeze(-1)))
+        action, out["logp_resampled"] = self.policy(obs, sample=True, explore=False, features=now)
+        # The actor's loss needs dQ/d(action) but must not move the critics. The observation's
+        # embedding is data to it (detached), so the critics re-run only from the action on.
         critic_params = self.critic_parameters()
         for p in critic_params:
             p.requires_grad_(False)
-        out["q_curr"] = self.compute_q_values({Columns.OBS: obs, Columns.ACTIONS: action})
+        out["q_curr"] = self.compute_q_values(
+            {Columns.OBS: obs, Columns.ACTIONS: action, OBSERVED: observed.detach()})
         for p in critic_params:
             p.requires_grad_(True)
         with torch.no_grad():
-            next_action, out["logp_next_resampled"] = self.policy(next_obs, sample=True, explore=False)
-            out["q_target_next"] = self.forward_target({Columns.OBS: next_obs, Columns.ACTIONS: next_action})
+            next_action, out["logp_next_resampled"] = self.policy(next_obs, sample=True, explore=False,
+                                                                  features=then)
+            out["q_target_next"] = self.forward_target(
+                {Columns.OBS: next_obs, Columns.ACTIONS: next_action, FEATURES: then})
         return out
 
     # ---- critics and target networks --------------------------------------------------------
-    @staticmethod
-    def _q(encoder: nn.Module, head: nn.Module, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return head(encoder(obs, action)).squeeze(-1)
+    def _min_q(self, encoder: nn.Module, head: nn.Module, batch: dict) -> torch.Tensor:
+        """The smaller of the twin critics' values; reuses what `batch` already holds of the
+        observation's embedding (OBSERVED) or scaling (FEATURES)."""
+        if OBSERVED in batch:
+            observed = batch[OBSERVED]
+        else:
+            features = batch[FEATURES] if FEATURES in batch else self.features(batch[Columns.OBS])
+            observed = encoder.observe(features)
+        return head(encoder.decide(observed, batch[Columns.ACTIONS])).squeeze(-1).min(0).values
 
     def critic_parameters(self) -> list[nn.Parameter]:
-        return [p for m in (self.qf_encoder, self.qf, self.qf_twin_encoder, self.qf_twin)
-                for p in m.parameters()]
+        return [*self.qf_encoder.parameters(), *self.qf.parameters()]
 
     def compute_q_values(self, batch: dict) -> torch.Tensor:
-        obs, action = batch[Columns.OBS], batch[Columns.ACTIONS]
-        return torch.min(self._q(self.qf_encoder, self.qf, obs, action),
-                         self._q(self.qf_twin_encoder, self.qf_twin, obs, action))
+        return self._min_q(self.qf_encoder, self.qf, batch)
 
     def make_target_networks(self):
-        for name in ("qf_encoder", "qf", "qf_twin_encoder", "qf_twin"):
+        for name in CRITICS:
             setattr(self, f"target_{name}", make_target_network(getattr(self, name)))
 
     def get_target_network_pairs(self):
-        return [(getattr(self, name), getattr(self, f"target_{name}"))
-                for name in ("qf_encoder", "qf", "qf_twin_encoder", "qf_twin")]
+        return [(getattr(self, name), getattr(self, f"target_{name}")) for name in CRITICS]
 
     def forward_target(self, batch: dict) -> torch.Tensor:
-        obs, action = batch[Columns.OBS], batch[Columns.ACTIONS]
-        return torch.min(self._q(self.target_qf_encoder, self.target_qf, obs, action),
-                         self._q(self.target_qf_twin_encoder, self.target_qf_twin, obs, action))
+        return self._min_q(self.target_qf_encoder, self.target_qf, batch)
 
     def get_non_inference_attributes(self) -> list[str]:
-        return ["qf_encoder", "qf", "qf_twin_encoder", "qf_twin", "target_qf_encoder",
-                "target_qf", "target_qf_twin_encoder", "target_qf_twin"]
+        return [*CRITICS, *(f"target_{name}" for name in CRITICS)]
 
 
 class VanillaSACModule(SACModule):
     """Defender SAC without the Boids prior: state is s_AT and teammates, action is a_DRL."""
 
-    def build_encoder(self, hidden: int, action_dim: int) -> nn.Module:
-        return DefenderEncoder(hidden, use_boids=False, action_dim=action_dim)
+    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
+        return DefenderEncoder(hidden, use_boids=False, action_dim=action_dim, copies=copies)
 
 
 class AttackerSACModule(SACModule):
     """Attacker SAC on the attacker's row (the privileged a_APF entries are ignored)."""
 
-    def build_encoder(self, hidden: int, action_dim: int) -> nn.Module:
-        return AttackerEncoder(hidden, action_dim=action_dim)
+    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
+        return AttackerEncoder(hidden, action_dim=action_dim, copies=copies)

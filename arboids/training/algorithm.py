@@ -22,10 +22,15 @@ episodes at once and hands back flat transitions.
   league span all of its phases) pushed to the env runner whenever its range changes;
 - wall time split into policy forward, opponent inference, simulator and learner
   (`algo.seconds`), for the throughput benchmark.
-The learner is RLlib's `SACTorchLearner` with three changes (`LeagueSACLearner`): ARBoids' theta
-adapter may get its own optimizer (`sac.theta_lr`, `sac.theta_delay_steps`); one backward pass
-per update instead of one per optimizer; and the soft target update after every step touches
-only the trained module. It runs on a GPU when `runners.device` says so (`learner_device`).
+The learner is RLlib's `SACTorchLearner`, made cheaper per update (`LeagueSACLearner`; every
+change keeps SAC's arithmetic, and the benchmark's ratio shows what each bought): the twin
+critics are one stacked network with one optimizer; one backward pass per update instead of
+one per optimizer; a loss without the stock loss's per-step diagnostics; one finiteness check
+per step instead of one per parameter; fused Adam; the soft target update as one fused lerp
+after every step, for the trained module only. ARBoids' theta adapter may get its own
+optimizer (`sac.theta_lr`, `sac.theta_delay_steps`). The learner runs on a GPU when
+`runners.device` says so (`learner_device`), and takes all the updates of one sample in one
+call, as minibatches (`update_learner`).
 `get_state` / `set_state` add the counters and the replay, and the env runner's state holds its
 episodes in flight and its generators, so a checkpoint written with `save_to_path` resumes the
 run exactly: step count, buffer, weights, optimizers, curriculum and sampling.
@@ -33,15 +38,17 @@ run exactly: step count, buffer, weights, optimizers, curriculum and sampling.
 
 from __future__ import annotations
 
+import logging
 import time
 from typing import Literal
 
 import torch
 from ray.rllib.algorithms.sac import SAC, SACConfig
+from ray.rllib.algorithms.sac.sac_learner import QF_LOSS_KEY, QF_PREDS, QF_TWIN_PREDS
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
 from ray.rllib.core import ALL_MODULES
-from ray.rllib.core.learner.learner import Learner
-from ray.rllib.core.learner.utils import update_target_network
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.learner.learner import POLICY_LOSS_KEY, Learner
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
 from ray.rllib.utils.metrics import (
@@ -50,9 +57,9 @@ from ray.rllib.utils.metrics import (
     LEARNER_RESULTS,
     LEARNER_UPDATE_TIMER,
     NUM_ENV_STEPS_SAMPLED_LIFETIME,
-    TD_ERROR_KEY,
     TIMERS,
 )
+from torch.nn import functional
 
 from arboids.envs.config import EnvConfig
 from arboids.policies.kinds import module_spec
@@ -63,6 +70,7 @@ from .replay import FlatReplay, replay_rows
 from .runner import SIDES, BatchedEnvRunner, runner_env_config
 
 Side = Literal["defender", "attacker"]
+logger = logging.getLogger(__name__)
 ATTACKER_KIND = "attacker_sac"
 
 
@@ -84,8 +92,10 @@ class LeagueSACLearner(SACTorchLearner):
         return isinstance(module, SACModule)
 
     def configure_optimizers_for_module(self, module_id, config=None) -> None:
-        """SAC's four Adam optimizers (as the stock learner: "qf", "qf_twin", "policy", "alpha"),
-        plus "theta" for ARBoids' adapter when `sac.theta_lr` or `sac.theta_delay_steps` is set.
+        """SAC's Adam optimizers: "qf" (both twin critics: they are one stacked network, and
+        Adam works per element, so one optimizer steps them exactly as two would), "policy" and
+        "alpha", plus "theta" for ARBoids' adapter when `sac.theta_lr` or
+        `sac.theta_delay_steps` is set.
 
         Adam moves every parameter by about one learning rate per step whatever the gradient's
         size, so at the actor's rate theta runs to 0 or 1 within ~1k updates, on the sign of an
@@ -101,10 +111,7 @@ class LeagueSACLearner(SACTorchLearner):
         actor = [p for p in self.get_parameters(module.pi_encoder) + self.get_parameters(module.pi)
                  if id(p) not in theta_ids]
         groups = {
-            "qf": (self.get_parameters(module.qf_encoder) + self.get_parameters(module.qf),
-                   config.critic_lr),
-            "qf_twin": (self.get_parameters(module.qf_twin_encoder) + self.get_parameters(module.qf_twin),
-                        config.critic_lr),
+            "qf": (module.critic_parameters(), config.critic_lr),
             "policy": (actor, config.actor_lr),
             "alpha": ([self.curr_log_alpha[module_id]], config.alpha_lr),
         }
@@ -114,8 +121,31 @@ class LeagueSACLearner(SACTorchLearner):
             groups["theta"] = (theta, [[0, 0.0], [delay, 0.0], [delay + 1, lr]] if delay else lr)
         for name, (params, lr_or_schedule) in groups.items():
             self.register_optimizer(module_id=module_id, optimizer_name=name,
-                                    optimizer=torch.optim.Adam(params, eps=1e-7), params=params,
+                                    optimizer=torch.optim.Adam(params, eps=1e-7, fused=True),
+                                    params=params,
                                     lr_or_lr_schedule=lr_or_schedule)
+
+    def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
+        """SAC's losses, computed as RLlib's continuous SAC loss computes them: Huber critic
+        losses against the soft Bellman target (alpha detached there and in the actor loss),
+        the actor loss, the temperature loss on log-alpha; summed. What it leaves out is the
+        stock loss's per-step diagnostics (TD errors, Q statistics: a dozen logged tensors per
+        step, ~1.5 ms of a ~10 ms update here). Logged: the actor loss, the critics' summed
+        loss and alpha (train.py's metrics.csv columns).
+        """
+        log_alpha = self.curr_log_alpha[module_id]
+        alpha = log_alpha.exp().detach()
+        logp = fwd_out["logp_resampled"]
+        q_next = fwd_out["q_target_next"] - alpha * fwd_out["logp_next_resampled"]
+        target = (batch[Columns.REWARDS]
+                  + config.gamma * (1.0 - batch[Columns.TERMINATEDS].float()) * q_next).detach()
+        critic_loss = (functional.huber_loss(fwd_out[QF_PREDS], target)
+                       + functional.huber_loss(fwd_out[QF_TWIN_PREDS], target))
+        actor_loss = (alpha * logp - fwd_out["q_curr"]).mean()
+        alpha_loss = -(log_alpha * (logp.detach() + self.target_entropy[module_id])).mean()
+        self.metrics.log_dict({POLICY_LOSS_KEY: actor_loss, QF_LOSS_KEY: critic_loss,
+                               "alpha_value": alpha[0]}, key=module_id, window=1)
+        return actor_loss + critic_loss + alpha_loss
 
     def compute_gradients(self, loss_per_module, **kwargs):
         """One backward pass of each module's total loss, where the stock learner runs one per
@@ -125,7 +155,6 @@ class LeagueSACLearner(SACTorchLearner):
         built with the critics frozen, alpha enters the actor loss detached and the alpha loss
         sees only log-alpha), so the summed loss gives every optimizer the same gradients.
         """
-        self._temp_losses.clear()
         for module_id in set(loss_per_module) - {ALL_MODULES}:
             for _, optimizer in self.get_optimizers_for_module(module_id):
                 optimizer.zero_grad(set_to_none=True)
@@ -146,15 +175,46 @@ class LeagueSACLearner(SACTorchLearner):
             with torch.no_grad():  # in place: the alpha optimizer holds this very tensor
                 self.curr_log_alpha[module_id].fill_(value)
 
+    def apply_gradients(self, gradients_dict) -> None:
+        """The optimizer steps, then the soft target update of every trained module.
+
+        (RLlib's torch learner would also run torch lr schedulers here; the engine sets none:
+        its schedules are RLlib's own, applied in `after_gradient_based_update`.)
+
+        Here rather than in `after_gradient_based_update` (the stock place), which runs once
+        per `update()` call: the engine hands the learner several minibatches per call, and
+        SAC's targets follow every gradient step. One fused lerp per module replaces the stock
+        per-parameter loop: target <- target + tau (main - target).
+        """
+        # As the stock method, non-finite gradients become finite; but it tests each parameter
+        # on its own (~50 checks and host syncs per step), here one norm per tensor decides.
+        grads = list(gradients_dict.values())
+        if grads and not torch.stack(torch._foreach_norm(grads)).isfinite().all():
+            logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
+            gradients_dict = {pid: torch.nan_to_num(grad) for pid, grad in gradients_dict.items()}
+        for pid, grad in gradients_dict.items():
+            self._params[pid].grad = grad
+        for module_id, names in self._module_optimizers.items():
+            for name in names:
+                self.get_optimizer(module_id, name).step()
+        with torch.no_grad():
+            for module_id, (main, target) in self._target_pairs().items():
+                torch._foreach_lerp_(target, main, self.config.get_config_for_module(module_id).tau)
+
+    def _target_pairs(self) -> dict[str, tuple[list, list]]:
+        if not hasattr(self, "_target_pair_cache"):
+            self._target_pair_cache = {}
+            for module_id in self.module.keys():
+                if self.should_module_be_updated(module_id):
+                    pairs = self.module[module_id].unwrapped().get_target_network_pairs()
+                    self._target_pair_cache[module_id] = (
+                        [p for main, _ in pairs for p in main.parameters()],
+                        [p for _, target in pairs for p in target.parameters()])
+        return self._target_pair_cache
+
     def after_gradient_based_update(self, *, timesteps) -> None:
+        # Learning-rate schedules only; the target update happens in `apply_gradients`.
         Learner.after_gradient_based_update(self, timesteps=timesteps)
-        for module_id in self.module.keys():
-            if not self.should_module_be_updated(module_id):
-                continue
-            module = self.module[module_id].unwrapped()
-            for main, target in module.get_target_network_pairs():
-                update_target_network(main_net=main, target_net=target,
-                                      tau=self.config.get_config_for_module(module_id).tau)
 
 
 class LeagueSACConfig(SACConfig):
@@ -222,19 +282,26 @@ class LeagueSAC(SAC):
             return
         with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
             started = time.perf_counter()
-            for _ in range(count):
-                batch = MultiAgentBatch({self.side: SampleBatch(self.replay.sample(sac.batch_size))},
-                                        env_steps=sac.batch_size)
-                results = self.learner_group.update(
-                    batch=batch, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: self.env_steps})
+            results = self.update_learner(count)
             self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
                                                policies=[self.side], inference_only=True)
             self.seconds["learner"] += time.perf_counter() - started
         self.updates += count
-        for result in results:  # per-sample TD errors only matter to prioritized replay
-            for module_results in result.values():
-                module_results.pop(TD_ERROR_KEY, None)
         self.metrics.aggregate(results, key=LEARNER_RESULTS)
+
+    def update_learner(self, count: int) -> list[dict]:
+        """`count` gradient steps, each on its own replay batch, in one learner call.
+
+        The batches are drawn at once (uniform with replacement, as `count` separate draws
+        would be: the buffer does not change in between) and RLlib's learner iterates them as
+        minibatches, so its per-call overhead (tensor conversion, metrics) is paid once.
+        """
+        size = self.settings.sac.batch_size
+        batch = MultiAgentBatch({self.side: SampleBatch(self.replay.sample(count * size))},
+                                env_steps=count * size)
+        return self.learner_group.update(
+            batch=batch, minibatch_size=size, num_epochs=1, shuffle_batch_per_epoch=False,
+            timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: self.env_steps})
 
     def _push_runner_settings(self) -> None:
         """Warm-up exploration and curriculum range on the env runner, when they change."""

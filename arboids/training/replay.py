@@ -41,12 +41,9 @@ class FlatReplay:
         self.size = min(self.size + count, self.capacity)
 
     def sample(self, batch_size: int) -> dict[str, np.ndarray]:
-        """A batch in the columns RLlib's SAC loss reads (1-step returns, unit weights)."""
+        """`batch_size` transitions drawn uniformly, with replacement."""
         rows = self.rng.integers(0, self.size, batch_size)
-        batch = {key: value[rows] for key, value in self.data.items()}
-        batch["n_step"] = np.ones(batch_size, np.float32)
-        batch["weights"] = np.ones(batch_size, np.float32)
-        return batch
+        return {key: value[rows] for key, value in self.data.items()}
 
     def get_state(self) -> dict:
         return {"capacity": self.capacity, "size": self.size, "cursor": self.cursor,

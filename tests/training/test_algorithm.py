@@ -130,23 +130,43 @@ def test_the_learner_runs_where_runners_device_says():
         assert auto.num_gpus_per_learner == 0
 
 
-def test_one_backward_pass_gives_the_stock_learners_gradients(ray_local):
-    from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
+def test_one_backward_pass_gives_each_optimizer_the_gradient_of_its_own_loss(ray_local):
+    """The summed loss's single backward pass equals each SAC loss differentiated alone with
+    respect to its own parameters (critics, actor, log-alpha)."""
+    from torch.nn import functional
 
-    algo = engine(tiny())
+    cfg = tiny()
+    algo = engine(cfg)
     try:
         algo.train()
         learner = algo.learner_group._learner
-        sample = algo.replay.sample(16)
-        batch = {"defender": {**{k: torch.as_tensor(v) for k, v in sample.items()},
-                              "weights": torch.ones(16), "n_step": torch.ones(16)}}
-        losses = learner.compute_losses(fwd_out=learner.module.forward_train(batch), batch=batch)
-        stock = {k: g.clone() for k, g in SACTorchLearner.compute_gradients(learner, losses).items()}
-        ours = learner.compute_gradients(losses)  # same graph (the stock passes retain it)
-        assert set(ours) == set(stock) == set(learner._params)  # every trained parameter, log-alpha too
-        for key, grad in stock.items():
-            torch.testing.assert_close(ours[key], grad)
-        assert any(grad.abs().sum() > 0 for grad in ours.values())
+        module = learner.module["defender"]
+        batch = {"defender": {k: torch.as_tensor(v) for k, v in algo.replay.sample(16).items()}}
+
+        def forward():
+            torch.manual_seed(3)  # the same resampled actions in both passes
+            return learner.module.forward_train(batch)
+
+        losses = learner.compute_losses(fwd_out=forward(), batch=batch)
+        ours = {id(learner._params[pid]): grad.clone()
+                for pid, grad in learner.compute_gradients(losses).items()}
+
+        out, rows = forward()["defender"], batch["defender"]
+        log_alpha = learner.curr_log_alpha["defender"]
+        alpha = log_alpha.exp().detach()
+        q_next = out["q_target_next"] - alpha * out["logp_next_resampled"]
+        target = (rows[Columns.REWARDS] + cfg.sac.gamma * (1 - rows[Columns.TERMINATEDS]) * q_next).detach()
+        critic = (functional.huber_loss(out["qf_preds"], target)
+                  + functional.huber_loss(out["qf_twin_preds"], target))
+        actor = (alpha * out["logp_resampled"] - out["q_curr"]).mean()
+        temperature = -(log_alpha * (out["logp_resampled"].detach() + cfg.sac.target_entropy)).mean()
+        actor_params = [*module.pi_encoder.parameters(), *module.pi.parameters()]
+        groups = [(critic, module.critic_parameters()), (actor, actor_params), (temperature, [log_alpha])]
+        assert sum(len(params) for _, params in groups) == len(ours)  # every trained parameter once
+        for loss, params in groups:
+            for param, grad in zip(params, torch.autograd.grad(loss, params, retain_graph=True)):
+                torch.testing.assert_close(ours[id(param)], grad)
+        assert all(grad.abs().sum() > 0 for grad in ours.values())
     finally:
         algo.stop()
 
@@ -183,7 +203,7 @@ def test_without_theta_settings_the_adapter_learns_with_the_actor(ray_local):
     algo = engine(tiny())
     try:
         optimizers = dict(algo.learner_group._learner.get_optimizers_for_module("defender"))
-        assert set(optimizers) == {"qf", "qf_twin", "policy", "alpha"}
+        assert set(optimizers) == {"qf", "policy", "alpha"}
         policy_ids = {id(p) for p in optimizers["policy"].param_groups[0]["params"]}
         assert {id(p) for p in algo.learner_module().theta_parameters()} <= policy_ids
     finally:
