@@ -181,7 +181,7 @@ def train(
     except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError) as err:
         typer.secho(f"error: {describe(err)}", err=True, fg=typer.colors.RED)
         raise typer.Exit(2) from None
-    from arboids.training import train as run_training
+    from arboids.training.train import train as run_training
 
     typer.echo(f"run directory: {run_training(config, out)}")
 
