@@ -86,28 +86,34 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
 
 
 def play(cfg: EnvConfig, defender: Controller, attacker: Controller, episodes: int, seed: int,
-         batch: int = 1024, on_progress: Callable[[int], None] | None = None) -> np.ndarray:
+         batch: int = 1024, on_progress: Callable[[int], None] | None = None,
+         on_observation: Callable[[core.Observation], None] | None = None) -> np.ndarray:
     """Play `episodes` episodes, `batch` at a time; returns each episode's Outcome code.
 
-    The result depends only on (cfg, controllers, episodes, seed, batch).
+    The result depends only on (cfg, controllers, episodes, seed, batch). `on_observation`
+    sees the observations of the running episodes before every step (e.g. to collect the
+    states a controller visits).
     """
     rng = np.random.default_rng(seed)
     codes = np.zeros(episodes, dtype=np.int8)
     for start in range(0, episodes, batch):
         size = min(batch, episodes - start)
-        codes[start:start + size] = play_batch(cfg, defender, attacker, size, rng)
+        codes[start:start + size] = play_batch(cfg, defender, attacker, size, rng, on_observation)
         if on_progress is not None:
             on_progress(size)
     return codes
 
 
 def play_batch(cfg: EnvConfig, defender: Controller, attacker: Controller, size: int,
-               rng: np.random.Generator) -> np.ndarray:
+               rng: np.random.Generator,
+               on_observation: Callable[[core.Observation], None] | None = None) -> np.ndarray:
     """One batch of episodes played to the end; finished rows are dropped as they end."""
     state, obs = core.reset(cfg, rng, size)
     codes = np.zeros(size, dtype=np.int8)
     alive = np.arange(size)
     while alive.size:
+        if on_observation is not None:
+            on_observation(obs)
         actions = np.concatenate([defender(obs.defender), attacker(obs.attacker)[:, None]], 1)
         result = core.step(cfg, state, actions, core.sample_noise(cfg, rng, alive.size))
         ended = result.outcome != Outcome.RUNNING

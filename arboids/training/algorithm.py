@@ -66,6 +66,7 @@ from arboids.policies.kinds import module_spec
 from arboids.policies.sac import SACModule
 
 from .config import TrainingSettings, agility_range
+from .prior import clone_prior
 from .replay import FlatReplay, replay_rows
 from .runner import SIDES, BatchedEnvRunner, runner_env_config
 
@@ -254,6 +255,14 @@ class LeagueSAC(SAC):
         self.seconds = {"learner": 0.0}
         self._update_debt = 0.0
         self._pushed_runner_settings = None
+        # A fresh learner starts at its prior; a restored one then overwrites these weights.
+        self.prior_fit = {}
+        if self.settings.prior.clone_steps and self.side == "defender":
+            start_env = self.env_config.model_copy(update={"agility": self.agility_range()})
+            self.prior_fit = clone_prior(self.learner_module(), self.settings.defender, start_env,
+                                         self.settings.prior, self.settings.seed)
+            self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
+                                               policies=[self.side], inference_only=True)
 
     def learner_module(self):
         """The learner's (full, trained) module."""

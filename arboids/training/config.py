@@ -104,6 +104,18 @@ class RunnerSettings(_Section):
         "auto", description="Where the learner runs: auto picks cuda when torch sees a GPU.")
 
 
+class PriorSettings(_Section):
+    """Start ARBoids / RP at the Boids prior (`arboids.training.prior`): behaviour-clone a_DRL
+    (ARBoids onto a_Boids, RP onto 0) on Boids-vs-APF states before SAC starts."""
+
+    clone_steps: int = Field(0, ge=0, le=100_000, description="Gradient steps of the clone; 0: "
+                             "off (the paper's random a_DRL).")
+    clone_episodes: int = Field(32, ge=1, le=4096, description="Boids-vs-APF episodes whose "
+                                "defender states are cloned on.")
+    clone_batch: int = Field(512, ge=1, le=65_536, description="States per clone step.")
+    clone_lr: float = Field(1e-3, gt=0, le=1, description="Adam learning rate of the clone.")
+
+
 class TrainingSettings(_Section):
     """How one learner trains: the section `arboids train` and every league phase share.
 
@@ -118,7 +130,14 @@ class TrainingSettings(_Section):
     model: ModelSettings = Field(default_factory=ModelSettings)
     sac: SACSettings = Field(default_factory=SACSettings)
     curriculum: CurriculumSettings = Field(default_factory=CurriculumSettings)
+    prior: PriorSettings = Field(default_factory=PriorSettings)
     runners: RunnerSettings = Field(default_factory=RunnerSettings)
+
+    @model_validator(mode="after")
+    def _clone_needs_a_prior(self):
+        if self.prior.clone_steps and self.defender == "sac":
+            raise ValueError("prior.clone_steps: vanilla SAC has no Boids prior to start from")
+        return self
 
 
 class TrainConfig(TrainingSettings):

@@ -61,8 +61,13 @@ def test_the_executed_blend_reaches_the_simulator_and_a_drl_theta_is_stored(monk
     assert ((stored[:, 2] >= 0) & (stored[:, 2] <= 1)).all()
     blend = stored[:, 2:] * stored[:, :2] + (1 - stored[:, 2:]) * obs[:, A_BOIDS]
     np.testing.assert_allclose(received[0][:, :3].reshape(12, 2), blend, rtol=1e-5, atol=1e-6)
-    apf = sample.transitions  # the attacker row carries APF's action from the same observation
-    assert apf[Columns.REWARDS].shape == (12,)
+    # theta's exploration noise is in the stored action, so it reaches the critic (which scores
+    # the stored action) and, through the blend above, the executed one.
+    with torch.no_grad():
+        mean_theta, _ = runner.module["defender"].policy(torch.from_numpy(obs), sample=False, explore=False)
+    noise = stored[:, 2] - mean_theta[:, 2].numpy()
+    assert np.abs(noise).max() > 1e-3 and np.abs(noise).std() > 1e-3
+    assert sample.transitions[Columns.REWARDS].shape == (12,)
 
 
 def test_batch_of_one_replays_the_pettingzoo_env_exactly(monkeypatch):
