@@ -1,31 +1,43 @@
-"""Result tables and figures for docs/results.md, from finished runs.
+"""Result tables and figures for docs/results.md, from finished runs and studies.
 
     python -m arboids.training.report --run ARBoids=runs/results/arboids --run RP=runs/results/rp \
         --sweep ARBoids=runs/results/arboids/best --figure docs/img/training_curves.png
+    python -m arboids.training.report --study runs/quick-study
 
 prints, per run, the evaluation curve (env steps, success rate, mean theta, wall seconds) and
 draws it against wall-clock minutes and env steps, with Boids' success on the same evaluation
 episodes as a line. For each --sweep NAME (the run's latest checkpoint) or NAME=DIR (a snapshot,
 checkpoint or run directory) it prints the success rate against APF for L_agi = 1.5 ... 3.0
 beside Boids (n = 3, deterministic, fixed seed, 200 episodes per point by default).
+
+--study OUT regenerates the report of a multi-seed study (`arboids study`, whose runs lie in
+OUT/runs/) without Ray: per defender kind, the median success curve over seeds with its min-max
+band (OUT/curves.png) and a table of median [min, max] over seeds (printed, OUT/summary.md,
+and the "summary" of OUT/study.json).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from arboids.envs.config import EnvConfig  # noqa: E402
 from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, OutcomeCounts, play  # noqa: E402
 from arboids.policies.snapshot import load_controller  # noqa: E402
 
+from .config import TrainConfig  # noqa: E402
+
 AGILITIES = (1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0)
+THRESHOLD = 0.8
+STUDY_FILE = "study.json"
 
 
 def read_curve(run_dir: Path) -> list[dict]:
@@ -70,6 +82,170 @@ def plot_curves(curves: dict[str, list[dict]], boids: float, path: Path) -> None
     fig.savefig(path, dpi=120)
 
 
+def boids_success(env: EnvConfig, episodes: int, seed: int) -> float:
+    """Success rate of the Boids prior against APF: the reference line of the curve figures."""
+    return OutcomeCounts.from_outcomes(play(env, SCRIPTED_DEFENDERS["boids"], SCRIPTED_ATTACKERS["apf"],
+                                            episodes, seed, batch=episodes)).success_rate
+
+
+def join_resumes(rows: list[dict]) -> list[dict]:
+    """A run's curve with one row per evaluated step and wall_s counted across resumes.
+
+    train() restarts its clock at every resume, and a run killed between an evaluation and the
+    next checkpoint evaluates that step again when it resumes. So a restart shows as wall_s
+    falling or env_steps not rising: the earlier segments' time is added to the later rows, and
+    a repeated step keeps its latest row (the one training went on from). The time between a
+    segment's last evaluation and the kill is not recorded, so it is not counted.
+    """
+    joined: dict[float, dict] = {}
+    offset, previous = 0.0, None
+    for row in rows:
+        if previous is not None and (row["wall_s"] < previous["wall_s"]
+                                     or row["env_steps"] <= previous["env_steps"]):
+            offset += previous["wall_s"]
+        joined[row["env_steps"]] = {**row, "wall_s": row["wall_s"] + offset}
+        previous = row
+    return sorted(joined.values(), key=lambda r: r["env_steps"])
+
+
+def seed_summary(rows: list[dict], threshold: float = THRESHOLD) -> dict:
+    """One run's entries of the study table (rows from `join_resumes`).
+
+    Besides `summarize`'s peak and first crossing: the mean success over the last third of the
+    run's env steps, the mean over the whole run (the area under the curve against env steps,
+    divided by its length), and how the final evaluation's wins split into captures and
+    time-outs (None when it won nothing).
+    """
+    base = summarize(rows, threshold)
+    steps = np.array([r["env_steps"] for r in rows])
+    success = np.array([r["success_rate"] for r in rows])
+    span = steps[-1] - steps[0]
+    final = rows[-1]
+    wins = final["capture"] + final["timeout"]
+    return {"peak": base["peak"], "first_steps": base["first_steps"], "first_min": base["first_min"],
+            "last_third": float(success[steps >= steps[0] + 2 * span / 3].mean()),
+            "mean": float(np.trapezoid(success, steps) / span) if span else float(success[0]),
+            "capture_share": final["capture"] / wins if wins else None,
+            "timeout_share": final["timeout"] / wins if wins else None,
+            "end_steps": base["end_steps"], "end_min": base["end_min"]}
+
+
+def spread(values: list[float | None]) -> dict:
+    """Median, min and max over seeds of the values a seed has (None: it has none), and their count."""
+    present = [v for v in values if v is not None]
+    if not present:
+        return {"median": None, "min": None, "max": None, "n": 0}
+    return {"median": float(np.median(present)), "min": min(present), "max": max(present),
+            "n": len(present)}
+
+
+# The study table: (key of seed_summary, column title, number format, what a missing value means).
+STUDY_COLUMNS = (
+    ("peak", "peak success", "{:.3f}", ""),
+    ("first_steps", "first env steps >= {threshold}", "{:,.0f}", "never"),
+    ("first_min", "first minutes >= {threshold}", "{:.1f}", "never"),
+    ("last_third", "mean success, last third", "{:.3f}", ""),
+    ("mean", "mean success over the run", "{:.3f}", ""),
+    ("capture_share", "capture share of final wins", "{:.2f}", "no wins"),
+    ("timeout_share", "timeout share of final wins", "{:.2f}", "no wins"),
+)
+
+
+def study_summary(curves: dict[str, list[list[dict]]], threshold: float = THRESHOLD) -> dict:
+    """Per defender kind, each table entry's spread over the kind's seeds (curves per seed)."""
+    summary = {}
+    for kind, runs in curves.items():
+        per_seed = [seed_summary(rows, threshold) for rows in runs]
+        summary[kind] = {"seeds": len(runs),
+                         **{key: spread([s[key] for s in per_seed]) for key, *_ in STUDY_COLUMNS}}
+    return summary
+
+
+def study_table(summary: dict, threshold: float = THRESHOLD) -> str:
+    """The study table in markdown: one row per kind, each cell median [min, max] over seeds."""
+    titles = [title.format(threshold=threshold) for _, title, _, _ in STUDY_COLUMNS]
+    lines = ["| defender | seeds | " + " | ".join(titles) + " |",
+             "|---" * (len(titles) + 2) + "|"]
+    for kind, entry in summary.items():
+        cells = []
+        for key, _, fmt, missing in STUDY_COLUMNS:
+            values, parts = entry[key], []
+            if values["n"]:
+                parts.append(f"{fmt.format(values['median'])} "
+                             f"[{fmt.format(values['min'])}, {fmt.format(values['max'])}]")
+            if values["n"] < entry["seeds"]:
+                parts.append(f"{missing}: {entry['seeds'] - values['n']}")
+            cells.append("; ".join(parts))
+        lines.append(f"| {kind} | {entry['seeds']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _band_over_steps(runs: list[list[dict]]) -> tuple[np.ndarray, np.ndarray]:
+    """Success per seed (rows) at the env steps every seed evaluated (columns)."""
+    by_step = [{r["env_steps"]: r["success_rate"] for r in rows} for rows in runs]
+    steps = sorted(set.intersection(*(set(seed) for seed in by_step)))
+    return np.array(steps), np.array([[seed[step] for step in steps] for seed in by_step])
+
+
+def _band_over_minutes(runs: list[list[dict]], points: int = 200) -> tuple[np.ndarray, np.ndarray]:
+    """Success per seed interpolated onto a grid of minutes that every seed's run covers."""
+    minutes = [np.array([r["wall_s"] for r in rows]) / 60 for rows in runs]
+    grid = np.linspace(max(m[0] for m in minutes), min(m[-1] for m in minutes), points)
+    return grid, np.array([np.interp(grid, m, [r["success_rate"] for r in rows])
+                           for m, rows in zip(minutes, runs)])
+
+
+def plot_study(curves: dict[str, list[list[dict]]], boids: float, path: Path) -> None:
+    """Median success over seeds with its min-max band, per kind: against env steps and minutes."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    for ax, band, scale, label in ((axes[0], _band_over_steps, 1000.0, "env steps (thousands)"),
+                                   (axes[1], _band_over_minutes, 1.0, "wall-clock minutes")):
+        for kind, runs in curves.items():
+            x, success = band(runs)
+            line, = ax.plot(x / scale, np.median(success, axis=0), label=f"{kind} (median of {len(runs)})")
+            ax.fill_between(x / scale, success.min(axis=0), success.max(axis=0),
+                            color=line.get_color(), alpha=0.2, linewidth=0)
+        ax.axhline(boids, color="black", linestyle="--", linewidth=1, label="Boids")
+        ax.set(xlabel=label, ylim=(0, 1))
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("success rate vs APF")
+    axes[1].legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def report_study(out: Path) -> str:
+    """Write OUT/curves.png, OUT/summary.md and OUT/study.json's summary; returns the table.
+
+    Reads the grid from OUT/study.json and each run's metrics.csv; a run that has not
+    evaluated yet (not started, or failed early) is left out of the figure and the table.
+    """
+    out = Path(out)
+    study = json.loads((out / STUDY_FILE).read_text())
+    cfg = TrainConfig.model_validate(study["config"])
+    curves: dict[str, list[list[dict]]] = {}
+    for run in study["runs"].values():
+        run_dir = out / run["dir"]
+        rows = join_resumes(read_curve(run_dir)) if (run_dir / "metrics.csv").is_file() else []
+        run["summary"] = seed_summary(rows) if rows else None
+        if rows:
+            curves.setdefault(run["defender"], []).append(rows)
+    # Boids on the runs' own evaluation episodes: their env at the evaluation agility and seed.
+    boids = boids_success(cfg.env.model_copy(update={"agility": cfg.evaluation.agility}),
+                          cfg.evaluation.episodes, cfg.evaluation.seed)
+    summary = study_summary(curves)
+    table = (f"Study {out.name}: success vs APF at L = {cfg.evaluation.agility} "
+             f"({cfg.evaluation.episodes} episodes), Boids {boids:.3f}; "
+             f"each cell is the median [min, max] over seeds.\n\n" + study_table(summary))
+    (out / "summary.md").write_text(table + "\n")
+    if curves:
+        plot_study(curves, boids, out / "curves.png")
+    study.update(threshold=THRESHOLD, boids=boids, summary=summary)
+    (out / STUDY_FILE).write_text(json.dumps(study, indent=2) + "\n")
+    return table
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -79,7 +255,13 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=12345)
     parser.add_argument("--figure", type=Path)
+    parser.add_argument("--study", type=Path, help="OUT of `arboids study`: regenerate its report")
     args = parser.parse_args()
+    if args.study:
+        if not (args.study / STUDY_FILE).is_file():
+            raise SystemExit(f"--study {args.study}: no {STUDY_FILE} there")
+        print(report_study(args.study))
+        return
     runs = dict(_named(item, "--run") for item in args.run)
     curves = {name: read_curve(Path(run)) for name, run in runs.items()}
     for name, rows in curves.items():
@@ -93,9 +275,7 @@ def main() -> None:
         print(f"| {name} | {m['peak']:.3f} ({m['peak_steps'] // 1000}k, {m['peak_min']:.1f}) | {first} | "
               f"{m['tail_mean']:.3f} | {m['end_steps'] // 1000}k, {m['end_min']:.1f} min |")
     if args.figure:
-        boids = OutcomeCounts.from_outcomes(play(
-            EnvConfig(n_defenders=3, agility=2.0), SCRIPTED_DEFENDERS["boids"], SCRIPTED_ATTACKERS["apf"],
-            args.episodes, args.seed, batch=args.episodes)).success_rate
+        boids = boids_success(EnvConfig(n_defenders=3, agility=2.0), args.episodes, args.seed)
         plot_curves(curves, boids, args.figure)
     swept = {}
     for item in args.sweep:
