@@ -9,7 +9,10 @@ critics score (s, a_DRL, theta) and theta learns through the critic's gradient i
 loss. The adapter's weights sit in `pi`, under the actor's optimizer unless the training
 config gives them their own (`theta_parameters`, `arboids.training.algorithm.LeagueSACLearner`).
 The entropy term covers a_DRL only: `policy` returns the log-probability of a_DRL alone.
-Exploration adds N(0, theta_noise) to theta and clips to [0, 1], during training only. With
+Exploration adds N(0, theta_noise) to theta and clips to [theta_min, 1], during training only.
+`theta_min` (default 0, the paper) keeps a_DRL in play: theta = theta_min + (1 - theta_min) *
+(0.5 tanh(.) + 0.5). At theta = 0 the critic's gradient no longer reaches a_DRL (it is scaled
+by theta), only the entropy term does, so a_DRL stops learning and theta = 0 absorbs. With
 `theta_detached` the adapter reads the decision features and a_DRL without passing theta's
 gradient back into them: otherwise the shared trunk, at the actor's rate, moves theta even while
 the adapter itself is held still.
@@ -36,17 +39,21 @@ from .sac import SACModule
 class ARBoidsHead(nn.Module):
     """Squashed Gaussian a_DRL plus the theta adapter."""
 
-    def __init__(self, hidden: int, log_std_min: float, log_std_max: float, theta_init: float):
+    def __init__(self, hidden: int, log_std_min: float, log_std_max: float, theta_init: float,
+                 theta_min: float = 0.0):
         super().__init__()
+        self.theta_min = theta_min
         self.gaussian = SquashedGaussian(hidden, log_std_min, log_std_max)
         self.adapter_in = nn.Sequential(nn.Linear(4, hidden // 4), nn.LeakyReLU())
         self.adapter_out = nn.Linear(hidden + hidden // 4, 1)
         with torch.no_grad():
-            self.adapter_out.bias.fill_(math.atanh(2.0 * theta_init - 1.0))
+            unit = (theta_init - theta_min) / (1.0 - theta_min)  # theta_init within [theta_min, 1]
+            self.adapter_out.bias.fill_(math.atanh(2.0 * unit - 1.0))
 
     def theta(self, features: torch.Tensor, a_drl: torch.Tensor, a_boids: torch.Tensor) -> torch.Tensor:
         embedded = self.adapter_in(torch.cat([a_drl, a_boids], -1))
-        return 0.5 * torch.tanh(self.adapter_out(torch.cat([features, embedded], -1))) + 0.5
+        unit = 0.5 * torch.tanh(self.adapter_out(torch.cat([features, embedded], -1))) + 0.5
+        return self.theta_min + (1.0 - self.theta_min) * unit
 
 
 class ARBoidsModule(SACModule):
@@ -57,7 +64,7 @@ class ARBoidsModule(SACModule):
 
     def build_head(self, hidden: int) -> nn.Module:
         return ARBoidsHead(hidden, self.settings["log_std_min"], self.settings["log_std_max"],
-                           self.settings["theta_init"])
+                           self.settings["theta_init"], self.settings["theta_min"])
 
     def theta_parameters(self) -> list[nn.Parameter]:
         """The adapter's weights (the learner may give them their own optimizer)."""
@@ -72,7 +79,8 @@ class ARBoidsModule(SACModule):
         else:
             theta = self.pi.theta(features, a_drl, obs[..., A_BOIDS])
         if explore:
-            theta = (theta + self.settings["theta_noise"] * torch.randn_like(theta)).clamp(0.0, 1.0)
+            theta = (theta + self.settings["theta_noise"] * torch.randn_like(theta)).clamp(
+                self.settings["theta_min"], 1.0)
         return torch.cat([a_drl, theta], -1), logp
 
     def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:

@@ -44,6 +44,7 @@ DEFAULT_MODEL_CONFIG: dict[str, Any] = {
     "log_std_max": 2.0,
     "theta_noise": 0.1,  # ARBoids: std of the exploration noise on theta
     "theta_init": 0.1,  # ARBoids: theta of the untrained adapter (bias), near the Boids prior
+    "theta_min": 0.0,  # ARBoids: lower bound of theta (0: the paper's [0, 1])
     "theta_detached": False,  # ARBoids: theta's gradient reaches the adapter only, not the trunk
 }
 

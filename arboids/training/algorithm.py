@@ -17,7 +17,8 @@ episodes at once and hands back flat transitions.
   (`replay.FlatReplay`): no episode objects, no connectors;
 - the learner receives a ready `MultiAgentBatch` (no learner connector);
 - `updates_per_step` gradient updates per sampled env step (fractions carried over);
-- a random warm-up of `warmup_steps` env steps (uniform stored actions) before learning;
+- a warm-up of `warmup_steps` env steps before learning (uniform random stored actions, or the
+  policy's own exploration: `sac.warmup_actions`);
 - the agility curriculum of the learner (its env steps over its `total_steps`, which in a
   league span all of its phases) pushed to the env runner whenever its range changes;
 - wall time split into policy forward, opponent inference, simulator and learner
@@ -80,6 +81,11 @@ def learner_kind(settings: TrainingSettings, side: Side) -> str:
     return settings.defender if side == "defender" else ATTACKER_KIND
 
 
+def delayed(lr: float, delay: int) -> float | list[list[float]]:
+    """A learning rate, or an RLlib schedule that holds it at 0 for the first `delay` env steps."""
+    return [[0, 0.0], [delay, 0.0], [delay + 1, lr]] if delay else lr
+
+
 def learner_device(setting: str, cuda_available: bool | None = None) -> str:
     """"cpu" or "cuda" for `runners.device` ("auto": cuda when torch sees a GPU)."""
     available = torch.cuda.is_available() if cuda_available is None else cuda_available
@@ -102,6 +108,8 @@ class LeagueSACLearner(SACTorchLearner):
         size, so at the actor's rate theta runs to 0 or 1 within ~1k updates, on the sign of an
         untrained critic. `theta_lr` slows the adapter, and `theta_delay_steps` holds it still
         (lr 0) until that many env steps have been sampled, so the critic learns first.
+        `actor_delay_steps` holds the whole actor still the same way (a cloned prior is not
+        pulled about by a critic that has not learned yet).
         """
         module = self._module[module_id]
         sac = TrainingSettings.model_validate(self.config.arboids_train_config["training"]).sac
@@ -113,13 +121,12 @@ class LeagueSACLearner(SACTorchLearner):
                  if id(p) not in theta_ids]
         groups = {
             "qf": (module.critic_parameters(), config.critic_lr),
-            "policy": (actor, config.actor_lr),
+            "policy": (actor, delayed(config.actor_lr, sac.actor_delay_steps)),
             "alpha": ([self.curr_log_alpha[module_id]], config.alpha_lr),
         }
         if theta:
             lr = config.actor_lr if sac.theta_lr is None else sac.theta_lr
-            delay = sac.theta_delay_steps
-            groups["theta"] = (theta, [[0, 0.0], [delay, 0.0], [delay + 1, lr]] if delay else lr)
+            groups["theta"] = (theta, delayed(lr, max(sac.theta_delay_steps, sac.actor_delay_steps)))
         for name, (params, lr_or_schedule) in groups.items():
             self.register_optimizer(module_id=module_id, optimizer_name=name,
                                     optimizer=torch.optim.Adam(params, eps=1e-7, fused=True),
@@ -314,7 +321,8 @@ class LeagueSAC(SAC):
 
     def _push_runner_settings(self) -> None:
         """Warm-up exploration and curriculum range on the env runner, when they change."""
-        uniform = self.env_steps < self.settings.sac.warmup_steps
+        sac = self.settings.sac
+        uniform = self.env_steps < sac.warmup_steps and sac.warmup_actions == "uniform"
         agility = self.agility_range()
         if self._pushed_runner_settings != (uniform, agility):
             self.env_runner.set_uniform_exploration(uniform)

@@ -24,12 +24,22 @@ class _Section(BaseModel):
 class ModelSettings(_Section):
     """Network sizes (SPEC section 6); passed to the RLModules as their model_config."""
 
+    @model_validator(mode="after")
+    def _theta_init_in_range(self):
+        if not self.theta_min < self.theta_init < 1:
+            raise ValueError(f"theta_init={self.theta_init} must lie in (theta_min={self.theta_min}, 1)")
+        return self
+
+
     hidden: int = Field(512, ge=8, description="H: embeddings are H/2 and H/4, decision layers H.")
     log_std_min: float = Field(-20.0, description="Lower clamp of the Gaussian's log-std.")
     log_std_max: float = Field(2.0, description="Upper clamp of the Gaussian's log-std.")
     theta_noise: float = Field(0.1, ge=0, description="ARBoids: std of the exploration noise on theta.")
     theta_init: float = Field(0.1, gt=0, lt=1, description="ARBoids: theta of the untrained adapter "
                               "(its output bias), so training starts near the Boids prior.")
+    theta_min: float = Field(0.0, ge=0, lt=1, description="ARBoids: lower bound of theta, so that "
+                             "a_DRL stays in play (the critic's gradient on a_DRL is scaled by "
+                             "theta); 0: the paper's [0, 1].")
     theta_detached: bool = Field(False, description="ARBoids: theta's gradient trains the adapter "
                                  "only, not the shared actor trunk or a_DRL (paper: not said).")
 
@@ -43,12 +53,17 @@ class SACSettings(_Section):
                                    "adapter (its own optimizer); None: actor_lr, as in the paper.")
     theta_delay_steps: int = Field(0, ge=0, description="ARBoids: env steps before the theta "
                                    "adapter starts learning (its lr is 0 until then).")
+    actor_delay_steps: int = Field(0, ge=0, description="Env steps before the actor starts "
+                                   "learning (its lr is 0 until then; the critics learn first).")
     gamma: float = Field(0.99, gt=0, le=1, description="Discount.")
     tau: float = Field(0.005, gt=0, le=1, description="Polyak factor of the target critics.")
     batch_size: int = Field(4096, ge=1, description="Transitions per gradient update.")
     buffer_size: int = Field(1_000_000, ge=1, description="Replay capacity in transitions.")
-    warmup_steps: int = Field(50_000, ge=0, description="Env steps of uniform random actions "
-                              "before learning starts (release).")
+    warmup_steps: int = Field(50_000, ge=0, description="Env steps before learning starts "
+                              "(release: 50k of uniform random actions).")
+    warmup_actions: Literal["uniform", "policy"] = Field(
+        "uniform", description="What acts during the warm-up: uniform random stored actions "
+        "(release), or the policy's own exploration (e.g. a policy cloned onto its prior).")
     updates_per_step: float = Field(1.0, gt=0, description="Gradient updates per env step "
                                     "(update-to-data ratio; one env step = n transitions).")
     initial_alpha: float = Field(1.0, gt=0, description="Initial entropy temperature.")

@@ -143,3 +143,18 @@ def test_detached_theta_sends_its_gradient_to_the_adapter_only(detached):
     assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in module.theta_parameters())
     trunk_grad = sum(p.grad.abs().sum().item() for p in trunk if p.grad is not None)
     assert (trunk_grad == 0) == detached
+
+
+def test_theta_min_keeps_theta_and_its_noise_above_the_bound():
+    module = module_spec("arboids", {**MODEL, "theta_min": 0.3, "theta_init": 0.35,
+                                     "theta_noise": 0.5}).build()
+    obs = observations("arboids", 3, batch=200)
+    with torch.no_grad():
+        mean = module.forward_inference({Columns.OBS: obs})[Columns.ACTIONS][:, 2]
+        explored = module.forward_exploration({Columns.OBS: obs})[Columns.ACTIONS][:, 2]
+    assert (mean >= 0.3).all() and (explored >= 0.3).all() and (explored <= 1).all()
+    assert (explored == 0.3).any()  # the noise is clipped at the bound, not at 0
+    assert abs(mean.mean().item() - 0.35) < 0.05  # theta_init is within [theta_min, 1]
+    paper = module_spec("arboids", {**MODEL, "theta_noise": 0.5}).build()
+    with torch.no_grad():
+        assert (paper.forward_exploration({Columns.OBS: obs})[Columns.ACTIONS][:, 2] < 0.3).any()

@@ -208,3 +208,24 @@ def test_without_theta_settings_the_adapter_learns_with_the_actor(ray_local):
         assert {id(p) for p in algo.learner_module().theta_parameters()} <= policy_ids
     finally:
         algo.stop()
+
+
+def test_actor_delay_and_policy_warmup_do_what_they_say(ray_local):
+    from arboids.training.algorithm import delayed
+
+    assert delayed(3e-4, 0) == 3e-4
+    assert delayed(3e-4, 500) == [[0, 0.0], [500, 0.0], [501, 3e-4]]
+    cfg = tiny(sac={**TINY["sac"], "actor_delay_steps": 300, "warmup_actions": "policy"})
+    algo = engine(cfg)
+    try:
+        module = algo.learner_module()
+        actor, critic = weights(module.pi), weights(module.qf)
+        algo.train()  # 200 env steps, under the delay
+        assert algo.updates > 0 and changed(critic, weights(module.qf))
+        assert not changed(actor, weights(module.pi))  # the critics learned first
+        assert algo.env_runner.module["defender"].uniform_exploration is False  # the policy acted
+        while algo.env_steps < 600:
+            algo.train()
+        assert changed(actor, weights(module.pi))
+    finally:
+        algo.stop()
