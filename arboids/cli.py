@@ -187,6 +187,47 @@ def train(
 
 
 @app.command()
+def study(
+    config: Annotated[Path, typer.Argument(exists=True, dir_okay=False, help="Base training config YAML.")],
+    seeds: Annotated[int, typer.Option(help="Seeds per defender, 1 to 32: seeds 0 ... N-1.")] = 3,
+    defenders: Annotated[str, typer.Option(help="Comma-separated: arboids, rp, sac.")] = "arboids,rp,sac",
+    out: Annotated[Path | None, typer.Option(help="Study directory (default: runs/<name>-study).")] = None,
+    steps: Annotated[int | None, typer.Option(min=1, max=10**10, help="total_steps of every run "
+                                              "(default: the config's).")] = None,
+    concurrent: Annotated[int | None, typer.Option(min=1, max=1024, help="At most this many runs at "
+                                                   "once (default: as many as the CPUs allow).")] = None,
+):
+    """Train every defender kind with every seed on Ray Tune, then report median curves and a table.
+
+    Runs on the Ray cluster at RAY_ADDRESS, else on a local one; one CPU per run. Running the
+    same command again resumes the study.
+    """
+    import yaml
+
+    from arboids.league.errors import describe
+    from arboids.training.config import load_config
+
+    try:
+        base = load_config(config)  # a bad config is one line here, before Ray and torch load
+        from arboids.training import study as grid
+
+        plan = grid.plan_study(base, grid.parse_defenders(defenders), seeds, steps)
+        study_dir = grid.prepare_out(out or Path("runs") / f"{base.name}-study", plan)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError) as err:
+        typer.secho(f"error: {describe(err)}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(2) from None
+    from arboids.training.report import report_study
+
+    failures = grid.run_study(study_dir, plan, concurrent)
+    typer.echo(report_study(study_dir))
+    typer.echo(f"study directory: {study_dir} (curves.png, summary.md, study.json)")
+    for line in failures:
+        typer.secho(f"error: {line}", err=True, fg=typer.colors.RED)
+    if failures:
+        raise typer.Exit(1)
+
+
+@app.command()
 def serve(
     host: Annotated[str, typer.Option(help="Bind address; 127.0.0.1 unless told otherwise.")] = "127.0.0.1",
     port: Annotated[int, typer.Option(min=1, max=65535)] = 8000,
