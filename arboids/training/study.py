@@ -153,6 +153,10 @@ def connect_ray() -> None:
                  log_to_driver=False)
 
 
+def _trial_name(trial) -> str:
+    return run_name(trial.config["defender"], trial.config["seed"])
+
+
 def run_study(out: Path, plan: dict, concurrent: int | None = None) -> list[str]:
     """Run the plan's trials on Tune (at most `concurrent` at once); returns one line per failure."""
     connect_ray()
@@ -170,6 +174,3 @@ def run_study(out: Path, plan: dict, concurrent: int | None = None) -> list[str]
     return [f"run {run_name(r.config['defender'], r.config['seed'])} failed; its traceback is in "
             f"{r.path}/error.txt" for r in results if r.error]
 
-
-def _trial_name(trial) -> str:
-    return run_name(trial.config["defender"], trial.config["seed"])
