@@ -129,6 +129,10 @@ class PriorSettings(_Section):
                                 "defender states are cloned on.")
     clone_batch: int = Field(512, ge=1, le=65_536, description="States per clone step.")
     clone_lr: float = Field(1e-3, gt=0, le=1, description="Adam learning rate of the clone.")
+    clone_limit: float = Field(1.0, gt=0, le=1, description="ARBoids: clone onto a_Boids clipped "
+                               "to [-limit, limit]. Boids often commands full thrust (+-1), where "
+                               "a tanh-squashed a_DRL saturates and SAC's entropy term pulls hard "
+                               "on it; below 1 the clone stays off the saturation.")
 
 
 class TrainingSettings(_Section):

@@ -29,10 +29,11 @@ from .config import PriorSettings
 CLONED_KINDS = ("arboids", "rp")
 
 
-def prior_action(kind: str, obs: torch.Tensor) -> torch.Tensor:
-    """The a_DRL with which `kind` executes exactly the Boids action."""
+def prior_action(kind: str, obs: torch.Tensor, limit: float = 1.0) -> torch.Tensor:
+    """The a_DRL with which `kind` executes the Boids action (ARBoids: a_Boids clipped to
+    [-limit, limit], see `PriorSettings.clone_limit`)."""
     if kind == "arboids":
-        return obs[..., A_BOIDS]
+        return obs[..., A_BOIDS].clamp(-limit, limit)
     if kind == "rp":
         return torch.zeros_like(obs[..., A_BOIDS])
     raise ValueError(f"{kind!r} has no Boids prior to start from; cloning applies to {CLONED_KINDS}")
@@ -68,11 +69,12 @@ def clone_prior(module: RLModule, kind: str, env: EnvConfig, settings: PriorSett
     loss = torch.tensor(float("nan"))
     for _ in range(settings.clone_steps):
         rows = states[torch.randint(0, len(states), (settings.clone_batch,), generator=generator)]
-        loss = (deterministic_a_drl(module, rows) - prior_action(kind, rows)).pow(2).mean()
+        target = prior_action(kind, rows, settings.clone_limit)
+        loss = (deterministic_a_drl(module, rows) - target).pow(2).mean()
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
     with torch.no_grad():
-        error = deterministic_a_drl(module, held_out) - prior_action(kind, held_out)
+        error = deterministic_a_drl(module, held_out) - prior_action(kind, held_out, settings.clone_limit)
     return {"train_mse": float(loss.detach()), "held_out_mse": float(error.pow(2).mean()),
             "held_out_max_error": float(error.abs().max())}
