@@ -220,7 +220,7 @@ def study(
 
     failures = grid.run_study(study_dir, plan, concurrent)
     typer.echo(report_study(study_dir))
-    typer.echo(f"study directory: {study_dir} (curves.png, summary.md, study.json)")
+    typer.echo(f"study directory: {study_dir}")
     for line in failures:
         typer.secho(f"error: {line}", err=True, fg=typer.colors.RED)
     if failures:
