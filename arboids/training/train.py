@@ -40,6 +40,7 @@ from .config import TrainConfig, load_config
 from .evaluation import evaluate
 
 KEEP_CHECKPOINTS = 2
+PROGRESS_FILE = "progress.json"  # in a checkpoint: the run's wall time, so metrics.csv's wall_s continues
 BEST_DIR = "best"
 CSV_FIELDS = ["env_steps", "updates", "wall_s", "agility_low", "agility_high", "success_rate",
               "capture", "timeout", "breach", "collision", "passed", "mean_theta", "qf_loss",
@@ -75,9 +76,11 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     return found[-1] if found else None
 
 
-def save_checkpoint(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path) -> Path:
+def save_checkpoint(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path, wall_s: float) -> Path:
+    """The algorithm, a defender snapshot, and the run's training wall time so far."""
     directory = run_dir / CHECKPOINTS_DIR / f"step_{algo.env_steps:09d}"
     algo.save_to_path(directory / "algorithm")
+    (directory / PROGRESS_FILE).write_text(json.dumps({"wall_s": wall_s}))
     save_snapshot(algo.learner_module(), cfg.defender, cfg.model.model_dump(),
                   directory / "defender", env_steps=algo.env_steps)
     for old in sorted((run_dir / CHECKPOINTS_DIR).glob("step_*"))[:-KEEP_CHECKPOINTS]:
@@ -148,13 +151,17 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
 
     algo = build_trainer(cfg)
     resume = latest_checkpoint(run_dir)
+    spent = 0.0  # training wall time of earlier invocations
     if resume is not None:
         algo.restore_from_path(resume / "algorithm")
+        if (resume / PROGRESS_FILE).is_file():
+            spent = float(json.loads((resume / PROGRESS_FILE).read_text())["wall_s"])
     eval_every, checkpoint_every = cfg.evaluation.every_steps, cfg.checkpoint_every_steps
     next_eval = 0 if resume is None else (algo.env_steps // eval_every + 1) * eval_every
     next_checkpoint = (algo.env_steps // checkpoint_every + 1) * checkpoint_every
-    start = time.monotonic()
-    deadline = start + 60 * cfg.time_limit_minutes if cfg.time_limit_minutes else float("inf")
+    start = time.monotonic() - spent
+    # The time limit is per invocation: a resumed run gets the full limit again.
+    deadline = time.monotonic() + 60 * cfg.time_limit_minutes if cfg.time_limit_minutes else float("inf")
     log, losses = MetricsLog(run_dir), {}
     bar = tqdm(total=cfg.total_steps, initial=algo.env_steps, unit="step", desc=cfg.name)
     while True:
@@ -174,12 +181,12 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
         losses = _losses(algo.train()) or losses
         bar.update(algo.env_steps - before)
         if algo.env_steps >= next_checkpoint:
-            save_checkpoint(algo, cfg, run_dir)
+            save_checkpoint(algo, cfg, run_dir, time.monotonic() - start)
             next_checkpoint += checkpoint_every
     bar.close()
     log.close()
     latest = latest_checkpoint(run_dir)
     if latest is None or latest.name != f"step_{algo.env_steps:09d}":
-        save_checkpoint(algo, cfg, run_dir)
+        save_checkpoint(algo, cfg, run_dir, time.monotonic() - start)
     algo.stop()
     return run_dir

@@ -52,6 +52,8 @@ def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path, monke
     assert [int(r["env_steps"]) for r in resumed] == [0, 500, 1000, 1500, 2000]
     assert int(resumed[-1]["updates"]) > int(first[-1]["updates"])
     assert float(resumed[-1]["agility_low"]) == 2.25  # curriculum: last stage, mean 2.75
+    walls = [float(r["wall_s"]) for r in resumed]
+    assert walls == sorted(walls) and walls[3] >= walls[2]  # the clock continues across the resume
 
     # The best-evaluated defender is kept apart from the rotating checkpoints.
     best = json.loads((run_dir / "best" / "meta.json").read_text())
