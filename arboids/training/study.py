@@ -55,8 +55,12 @@ def run_name(defender: str, seed: int) -> str:
 
 
 def trial_config(base: dict, defender: str, seed: int) -> dict:
-    """The config one trial trains: the study's base config for this kind and seed."""
-    return {**base, "name": run_name(defender, seed), "defender": defender, "seed": seed}
+    """The config one trial trains: the study's base config for this kind and seed. Vanilla
+    SAC has no Boids prior, so a base config's prior start (`prior`) does not apply to it."""
+    config = {**base, "name": run_name(defender, seed), "defender": defender, "seed": seed}
+    if defender == "sac":
+        config.pop("prior", None)
+    return config
 
 
 def plan_study(base: TrainConfig, defenders: list[str], seeds: int, steps: int | None) -> dict:
