@@ -170,7 +170,7 @@ def train(
     config: Annotated[Path, typer.Option(exists=True, dir_okay=False, help="Training config YAML.")],
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/<name>-<time>).")] = None,
 ):
-    """Train a defender with RLlib SAC against the frozen APF attacker."""
+    """Train a defender with RLlib SAC against its config's frozen attacker pool (default APF)."""
     import yaml
 
     from arboids.league.errors import describe
