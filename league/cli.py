@@ -109,10 +109,11 @@ def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
 def _run_league(handle: service.LeagueHandle, job: str | None) -> None:
     with service.writing(handle, job) as report:
         # Imported once the lock is held: a second writer is refused at once, before RLlib loads.
-        from .phases import plot_progress, run_league
+        from .phases import run_league
 
         run_league(handle, report)
     from .api.schemas import ratings_public
+    from .curves import plot_progress
 
     typer.echo(f"league {handle.name!r}: every phase completed\n")
     _print_ratings(ratings_public(service.ratings(handle), service.nash(handle)))

@@ -41,6 +41,8 @@ MAX_INTEGER = 2**31 - 1  # any integer anywhere in a league config
 MAX_ENV_STEPS = 1_000_000_000
 MAX_EPISODES = 1_000_000
 MAX_SEED = 2**30
+MAX_SNAPSHOT_EPISODES = 10_000  # played inside the training process at every snapshot
+MAX_PATH_LENGTH = 4096  # Linux's PATH_MAX
 
 
 def _valid_name(value: str) -> str:
@@ -110,6 +112,48 @@ class EvaluationConfig(_Section):
                       description="Base seed; round r of a cell plays seed + r.")
     batch: int = Field(1024, gt=0, le=65_536, strict=True,
                        description="Episodes simulated at once by one task.")
+    snapshot_episodes: int = Field(
+        200, gt=0, le=MAX_SNAPSHOT_EPISODES, strict=True,
+        description="Episodes each snapshot's learner plays, deterministically and from `seed`, "
+        "against the other side's scripted policy and its latest frozen member "
+        "(evaluations.csv).")
+
+
+def _valid_source(value: str) -> str:
+    # No path the OS takes holds a NUL; refused here rather than as an odd error at creation.
+    if "\0" in value:
+        raise ValueError("a path cannot hold a NUL character")
+    return value
+
+
+# The JSON schema states the length rule; the validator checks the rest.
+InitSource = Annotated[str, Field(min_length=1, max_length=MAX_PATH_LENGTH),
+                       AfterValidator(_valid_source)]
+
+
+class InitConfig(_Section):
+    """Where the learners start instead of from scratch (`league/warm_start.py`).
+
+    A value that is a valid member name names a member of this league's pool (one imported
+    after `arboids league init`, say); anything else is a path: a run directory (its latest
+    checkpoint), a checkpoint, `RUN_DIR/best` or a snapshot directory. Write `./NAME` for a
+    directory whose name is also a valid member name.
+    """
+
+    defender: InitSource | None = Field(
+        None, description="The defender learner's start: a run, checkpoint or snapshot "
+        "directory, or a pool member; it must hold a policy of `training.defender`'s kind.")
+    attacker: InitSource | None = Field(
+        None, description="The attacker learner's start: a run, checkpoint or snapshot "
+        "directory, or a pool member; it must hold an `attacker_sac` policy.")
+
+    def source(self, side: Side) -> str | None:
+        return self.defender if side == "defender" else self.attacker
+
+    @staticmethod
+    def is_member(source: str) -> bool:
+        """Whether `source` names a pool member rather than a path."""
+        return re.fullmatch(NAME_PATTERN, source) is not None
 
 
 class LeagueConfig(_Section):
@@ -124,15 +168,29 @@ class LeagueConfig(_Section):
     phases: list[PhaseConfig] = Field(min_length=1, description="Phases, run in order.")
     sampling: SamplingConfig = Field(default_factory=SamplingConfig)
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
+    init: InitConfig = Field(default_factory=InitConfig,
+                             description="Where each learner starts (both optional).")
     training: TrainingSettings = Field(
         default_factory=TrainingSettings, description="How each learner trains: the same "
         "typed section `arboids train` reads (seed, defender, model, sac, curriculum, "
         "runners). The league owns the env, the step budgets (phases) and the opponents.")
 
+    @model_validator(mode="after")
+    def _one_defender_start(self):
+        # The clone would fit a start that the warm start then overwrites.
+        if self.init.defender is not None and self.training.prior.clone_steps:
+            raise ValueError("init.defender and training.prior.clone_steps both give the "
+                             "defender its start; set one of them")
+        return self
+
     def learner_steps(self, side: Side) -> int:
         """Env steps a learner of `side` takes over the whole league: the span of its
         curriculum, which runs on across that learner's phases."""
         return sum(phase.env_steps for phase in self.phases if phase.side == side)
+
+    def steps_before(self, index: int) -> int:
+        """League env steps (both sides) taken before phase `index` starts."""
+        return sum(phase.env_steps for phase in self.phases[:index])
 
     @property
     def directory(self) -> Path:

@@ -9,33 +9,35 @@ one `arboids train` uses); the other side is frozen and plays inside the batched
 A learner keeps its own weights, optimiser, alpha, replay and curriculum across phases (its
 curriculum spans all of its phases: `LeagueConfig.learner_steps`): its RLlib checkpoint lives
 in `learners/<side>/`, and `latest.json` there names the newest complete one, relative to the
-league directory. Writing order at a snapshot, so that a killed job
+league directory. A learner's first phase may start it from trained weights
+(`init` in the config, `warm_start`). Writing order at a snapshot, so that a killed job
 resumes without losing or duplicating anything:
     1. the learner checkpoint (staged, then renamed into place),
     2. latest.json (atomic replace),
-    3. the pool member: files staged and moved, then its row (and the phase's completion).
-On resume the newest checkpoint is restored; if step 3 did not happen, it is redone.
+    3. the learner's fixed-seed evaluations, appended to evaluations.csv (`curves`),
+    4. the pool member: files staged and moved, then its row (and the phase's completion).
+On resume the newest checkpoint is restored; steps 3 and 4 are redone for what they lack.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
-from . import service
+from . import curves, service
 from .service import LeagueHandle, Progress
+
+if TYPE_CHECKING:
+    from arboids.training.algorithm import LeagueSAC
 
 LEARNERS_DIR = "learners"
 POINTER_FILE = "latest.json"
-PROGRESS_FILE = "phases.csv"
 PROBES_DIR = "probes"
-PROGRESS_COLUMNS = ["phase", "side", "phase_steps", "episodes", "defender_success", "capture",
-                    "breach", "collision", "timeout", "passed"]
 
 
 def learner_kind(league: LeagueHandle, side: str) -> str:
@@ -122,19 +124,9 @@ def collect_training_outcomes(algo) -> tuple[dict, dict]:
     return runner.take_outcome_counts(), runner.opponents.win_history()
 
 
-def _append_progress(league: LeagueHandle, row: dict) -> None:
-    path = league.directory / PROGRESS_FILE
-    new = not path.is_file()
-    with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, PROGRESS_COLUMNS)
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
-
-
 def _snapshot(league: LeagueHandle, algo, side: str, phase_index: int, phase_steps: int,
               history: dict, final: bool) -> str:
-    """Checkpoint the learner, move the pointer, then add the learner to the pool."""
+    """Checkpoint the learner, move the pointer, then evaluate it and add it to the pool."""
     from .storage.files import atomic_directory
 
     name = f"{side}-p{phase_index}-{phase_steps}"
@@ -147,13 +139,25 @@ def _snapshot(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
     Pointer(relative, phase_index, phase_steps, name, history).write(league, side)
     if previous is not None and previous.checkpoint != relative:
         shutil.rmtree(previous.checkpoint_path(league), ignore_errors=True)  # only the newest is kept
-    _register(league, algo, side, phase_index, phase_steps, name, final)
+    _publish(league, algo, side, phase_index, phase_steps, name, final)
     return name
+
+
+def _publish(league: LeagueHandle, algo, side: str, phase_index: int, phase_steps: int,
+             name: str, final: bool) -> None:
+    """Steps 3 and 4 of a snapshot, each skipped where it was done before a crash: the
+    fixed-seed evaluations of the learner, then its pool member (before it, not after: a
+    completed phase is never run again, so its last evaluations could not be redone)."""
+    curves.record_snapshot_evaluations(league, algo.learner_module(), side, phase_index,
+                                       phase_steps, name)
+    _register(league, algo, side, phase_index, phase_steps, name, final)
 
 
 def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_steps: int,
               name: str, final: bool) -> None:
     from arboids.policies.snapshot import save_snapshot
+
+    from .warm_start import start_member
 
     try:
         service.get_member(league, name)
@@ -161,7 +165,8 @@ def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
     except service.NotFound:
         pass
     kind = learner_kind(league, side)
-    parent = service.latest_snapshot(league, side)
+    # A warm-started learner's first snapshot descends from its start.
+    parent = service.latest_snapshot(league, side) or start_member(league, side)
     module, model = algo.learner_module(), league.config.training.model.model_dump()
     service.register_snapshot(
         league, name=name, side=side, kind=kind,
@@ -171,22 +176,42 @@ def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
         completes_phase=final)
 
 
+def start_learner(league: LeagueHandle, side: str,
+                  phase_index: int) -> tuple[LeagueSAC, Pointer | None]:
+    """The learner of `side` as phase `phase_index` starts, and its pointer (None if new).
+
+    A learner with a pointer is restored from its checkpoint: weights, optimisers, alpha,
+    replay and counters. A new one is fresh, or starts from its warm start when the config
+    names one (`warm_start.apply`), so a resumed league never re-applies the start.
+    """
+    from .warm_start import apply
+
+    pointer = Pointer.read(league, side)
+    history = pointer.win_history if pointer else {}
+    algo = build_phase_algorithm(league, side, opponents_of(league, side),
+                                 seed_offset=1000 * phase_index, win_history=history)
+    try:
+        if pointer is not None:
+            algo.restore_from_path(str(pointer.checkpoint_path(league)))
+        else:
+            apply(league, algo, side)
+    except BaseException:
+        algo.stop()
+        raise
+    return algo, pointer
+
+
 def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> None:
     """Train phase `phase` (a Phase row) to its target, snapshotting on the way."""
     plan = league.config.phases[phase.index]
     side = phase.side
-    pointer = Pointer.read(league, side)
-    history = pointer.win_history if pointer else {}
-    algo = build_phase_algorithm(league, side, opponents_of(league, side),
-                                 seed_offset=1000 * phase.index, win_history=history)
+    algo, pointer = start_learner(league, side, phase.index)
     try:
         done = 0
-        if pointer is not None:
-            algo.restore_from_path(str(pointer.checkpoint_path(league)))
-            if pointer.phase == phase.index:
-                done = pointer.phase_steps
-                _register(league, algo, side, phase.index, done, pointer.snapshot,
-                          final=done >= plan.env_steps)
+        if pointer is not None and pointer.phase == phase.index:
+            done = pointer.phase_steps
+            _publish(league, algo, side, phase.index, done, pointer.snapshot,
+                     final=done >= plan.env_steps)
         if done >= plan.env_steps:
             return
         start = algo.env_steps - done
@@ -199,13 +224,9 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
             algo.train()
             done = algo.env_steps - start
             counts, history = collect_training_outcomes(algo)
-            episodes = sum(counts.values())
-            if episodes:
-                wins = counts.get("capture", 0) + counts.get("timeout", 0)
-                _append_progress(league, {"phase": phase.index, "side": side, "phase_steps": done,
-                                          "episodes": episodes, "defender_success": wins / episodes,
-                                          **{k: counts.get(k, 0) for k in PROGRESS_COLUMNS[5:]}})
-                bar.set_postfix(defender_success=f"{wins / episodes:.0%}")
+            if sum(counts.values()):
+                success = curves.record_training(league, phase.index, side, done, counts)
+                bar.set_postfix(defender_success=f"{success:.0%}")
             bar.update(min(done, plan.env_steps) - bar.n)
             if progress is not None:
                 progress(min(done / plan.env_steps, 1.0), f"phase {phase.index} ({side}): "
@@ -220,42 +241,6 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
         bar.close()
     finally:
         algo.stop()
-
-
-def plot_progress(league: LeagueHandle, path: Path) -> Path:
-    """Defender success and collision rate of the training episodes over the phases."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with (league.directory / PROGRESS_FILE).open() as handle:
-        rows = list(csv.DictReader(handle))
-    steps, success, collision, edges = [], [], [], []
-    total, last_phase = 0, None
-    for row in rows:
-        if row["phase"] != last_phase:  # a new phase starts where the previous one ended
-            offset, last_phase = total, row["phase"]
-            edges.append((offset, row["side"]))
-        total = offset + int(row["phase_steps"])
-        episodes = int(row["episodes"])
-        steps.append(total)
-        success.append(float(row["defender_success"]))
-        collision.append(int(row["collision"]) / episodes)
-    figure, axes = plt.subplots(figsize=(7, 3.5), dpi=110)
-    for start, side in edges:
-        axes.axvline(start, color="grey", lw=0.6)
-        axes.text(start, 1.02, side, fontsize=8, color="tab:red" if side == "attacker" else "tab:blue")
-    axes.plot(steps, success, marker=".", label="defender success")
-    axes.plot(steps, collision, marker=".", label="defender collision rate")
-    axes.set_xlabel("league env steps (training episodes)")
-    axes.set_ylim(0, 1.08)
-    axes.legend(loc="lower right", fontsize=8)
-    axes.grid(alpha=0.3)
-    figure.tight_layout()
-    figure.savefig(path)
-    plt.close(figure)
-    return Path(path)
 
 
 def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:

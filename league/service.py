@@ -111,7 +111,8 @@ def close_databases() -> None:
 def create_league(config: LeagueConfig) -> LeagueHandle:
     """Create the league's directory, rows and config copy; reopen it if it already exists.
 
-    The pool starts with the scripted members (Boids defender, APF attacker). Re-creating a
+    The pool starts with the scripted members (Boids defender, APF attacker) and the path
+    sources of `init`, checked and copied in as `<side>-init` (`warm_start`). Re-creating a
     league with a different config is refused, so a finished phase is never redone differently.
     All or nothing: the config copy is written last, and a creation that fails removes the
     directory it made (with the SQLite database in it), so no half-made league is ever listed.
@@ -151,6 +152,11 @@ def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
         raise LeagueError(f"sampling.mode=ensemble cannot start a league: its ensemble "
                           f"{config.sampling.ensemble!r} would mix members of a pool that does "
                           f"not exist yet; start with another mode (pfsp, uniform or latest)")
+    warm_starts = {}
+    if existing is None:  # the sources are checked before any row is written
+        from .warm_start import check_sources
+
+        warm_starts = check_sources(config)
     config = existing or config
     sessions = _sessions(config.resolved_database_url)
     with sessions.begin() as session:
@@ -168,10 +174,15 @@ def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
         repository.ensure_phases(session=session, league_id=league.id,
                                  plan=[(p.side, p.env_steps) for p in config.phases])
         league_id = league.id
+    handle = LeagueHandle(config, sessions, league_id)
+    if warm_starts:
+        from .warm_start import register_sources
+
+        register_sources(handle, warm_starts)
     if existing is None:
         document = config.model_dump(mode="json", exclude={"root"}, exclude_none=True)
         atomic_write_text(config.directory / LEAGUE_FILE, yaml.safe_dump(document, sort_keys=False))
-    return LeagueHandle(config, sessions, league_id)
+    return handle
 
 
 def _read_config(root: Path, name: str) -> LeagueConfig:
@@ -295,12 +306,14 @@ def register_snapshot(league: LeagueHandle, *, name: str, side: str, kind: str,
     return member
 
 
-def import_snapshot(league: LeagueHandle, source: Path, *, name: str) -> PoolMember:
+def import_snapshot(league: LeagueHandle, source: Path, *, name: str,
+                    kind: str | None = None) -> PoolMember:
     """Copy a user's snapshot directory into the pool, then check that the copy loads.
 
     Only the snapshot's own files are copied, as regular files: a link is refused, never
     followed or kept, and nothing else from `source` comes along. The copy is what is checked
-    (weights loaded with `weights_only=True`), so a broken or foreign file is refused.
+    (weights loaded with `weights_only=True`), so a broken or foreign file is refused, as is
+    one of another policy kind than `kind` when it is given.
     """
     from arboids.policies.kinds import SIDES
     from arboids.policies.snapshot import controller_for, read_meta
@@ -309,20 +322,23 @@ def import_snapshot(league: LeagueHandle, source: Path, *, name: str) -> PoolMem
     if not source.is_dir():
         raise LeagueError(f"{source} is not a snapshot directory")
     try:
-        kind = read_meta(source)["kind"]
+        found = read_meta(source)["kind"]
     except Exception as error:  # a foreign file can fail in any way json allows
         raise LeagueError(f"{source} is not a loadable snapshot: {error}") from error
+    if kind is not None and found != kind:
+        raise LeagueError(f"{source} holds a {found!r} policy, not {kind!r}")
 
     def copy_and_check(directory: Path) -> None:
         try:
             for file_name in SNAPSHOT_FILES:
                 if os.path.lexists(source / file_name):
                     copy_regular_file(source / file_name, directory / file_name)
-            controller_for(kind, directory)
+            controller_for(found, directory)
         except Exception as error:  # a foreign file can fail in any way torch or json allow
             raise LeagueError(f"{source} is not a loadable snapshot: {error}") from error
 
-    return register_snapshot(league, name=name, side=SIDES[kind], kind=kind, write=copy_and_check)
+    return register_snapshot(league, name=name, side=SIDES[found], kind=found,
+                             write=copy_and_check)
 
 
 def sweep_orphans(league: LeagueHandle) -> list[Path]:

@@ -107,7 +107,9 @@ class JobPublic(BaseModel):
     updated_at: datetime
 
 
-SERVER_CHOSEN = ("root", "database_url")  # where files and rows go is the server's decision
+# Which of the server's files and rows a league writes, or reads (a warm start copies the
+# server's files in), is the server's decision.
+SERVER_CHOSEN = ("root", "database_url", "init")
 
 
 def _hide_server_chosen(schema: dict[str, Any]) -> None:
@@ -126,7 +128,7 @@ class LeagueCreate(LeagueConfig):
         if isinstance(value, dict):
             for key in SERVER_CHOSEN:
                 if key in value:
-                    raise ValueError(f"config.{key} is set by the server and may not be sent")
+                    raise ValueError(f"config.{key} is the server's choice and may not be sent")
             problems = plain_value_problems(value)
             if problems:
                 raise ValueError("; ".join(problems))

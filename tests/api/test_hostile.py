@@ -231,7 +231,7 @@ def test_the_openapi_document_says_what_the_server_does(client):
         assert {"200", "400", "404", "409", "422"} <= set(spec["paths"][path]["get"]["responses"])
     assert {"404", "409"} <= set(spec["paths"]["/leagues/{name}"]["get"]["responses"])
     accepted = spec["components"]["schemas"]["LeagueCreate"]["properties"]
-    assert "name" in accepted and not {"root", "database_url"} & set(accepted)
+    assert "name" in accepted and not {"root", "database_url", "init"} & set(accepted)
 
 
 def test_no_byte_of_a_body_is_read_without_a_valid_token_or_within_an_oversize_length():

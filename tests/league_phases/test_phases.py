@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import torch
 from arboids.envs import EnvConfig, core
-from arboids.league import phases, service
-from arboids.policies.snapshot import controller_for
+from arboids.league import curves, phases, service
+from arboids.policies.snapshot import controller_for, load_module
 from tiny_league import tiny_config
 
 
@@ -75,6 +75,41 @@ def test_snapshot_reloads_to_identical_actions(two_phase_league):
     assert not np.allclose(first, obs.defender[..., 12:14])  # not just the Boids action
 
 
+def test_every_snapshot_is_evaluated_on_fixed_seeds(two_phase_league, tmp_path):
+    league, _, _ = two_phase_league
+    rows = curves.read_rows(league.directory / curves.EVALUATIONS_FILE)
+    assert list(rows[0]) == curves.EVALUATION_COLUMNS
+    # One row per snapshot and opponent: the other side's scripted policy, then its newest
+    # frozen member (none yet for the first defender, whose attacker pool is APF alone).
+    assert [(r["member"], r["against"], r["opponent"], r["league_steps"]) for r in rows] == [
+        ("defender-p0-1000", "scripted", "apf", "1000"),
+        ("attacker-p1-1000", "scripted", "boids", "2000"),
+        ("attacker-p1-1000", "frozen", "defender-p0-1000", "2000")]
+    for row in rows:
+        assert int(row["episodes"]) == 16 == sum(int(row[name]) for name in curves.OUTCOMES)
+        # The same seeds again, with the snapshot reloaded from its files: the same numbers.
+        member = service.get_member(league, row["member"])
+        module = load_module(league.path_of(member), member.side)
+        again = curves.evaluate_learner(league, module, member.side,
+                                        service.get_member(league, row["opponent"]))
+        assert again.success_rate == float(row["defender_success"])
+        assert [getattr(again, name) for name in curves.OUTCOMES] == \
+            [int(row[name]) for name in curves.OUTCOMES]
+        # Redoing the step (a resume after a crash) adds no row.
+        assert curves.record_snapshot_evaluations(league, module, member.side, member.phase,
+                                                  member.env_steps, member.name) == []
+    assert curves.plot_progress(league, tmp_path / "phases.png").stat().st_size > 0
+
+
+def test_the_plot_follows_the_resumed_job_where_work_was_done_twice():
+    rows = [{"phase": phase, "phase_steps": steps} for phase, steps in
+            [("0", 200), ("0", 400), ("0", 600), ("0", 400), ("0", 600), ("1", 200), ("1", 200)]]
+    kept = curves.latest_attempts(rows)
+    assert [(r["phase"], r["phase_steps"]) for r in kept] == [("0", 200), ("0", 400), ("0", 600),
+                                                              ("1", 200)]
+    assert kept[1] is rows[3] and kept[3] is rows[6]
+
+
 KILLED_JOB = textwrap.dedent("""
     import sys, ray
     sys.path.insert(0, {here!r})
@@ -120,6 +155,12 @@ def test_kill_during_a_phase_then_resume_loses_nothing(ray_local, tmp_path):
     assert {"defender-p0-2000", "defender-p0-3000", "attacker-p1-1000"} <= set(after)
     assert all(p.status == "completed" for p in service.status(league).phases)
     assert not [p for p in (tmp_path / "crash" / "snapshots").iterdir() if p.name.startswith(".")]
+    # Every snapshot evaluated once against each of its opponents, whatever the kill interrupted.
+    evaluated = [(r["member"], r["opponent"])
+                 for r in curves.read_rows(tmp_path / "crash" / curves.EVALUATIONS_FILE)]
+    assert sorted(evaluated) == sorted([
+        ("defender-p0-1000", "apf"), ("defender-p0-2000", "apf"), ("defender-p0-3000", "apf"),
+        ("attacker-p1-1000", "boids"), ("attacker-p1-1000", "defender-p0-3000")])
 
     # Resuming a finished league only reports: ratings per role and where the plots are.
     from typer.testing import CliRunner

@@ -18,7 +18,7 @@ def tiny_config(root: Path, name: str, phases: list[dict], **extra) -> LeagueCon
         "env": {"n_defenders": 2, "agility": 2.0, "horizon_s": 20.0},
         "phases": phases,
         "sampling": {"mode": "pfsp", "window": 20},
-        "evaluation": {"episodes_per_cell": 8, "batch": 8},
+        "evaluation": {"episodes_per_cell": 8, "batch": 8, "snapshot_episodes": 16},
         "training": TRAINING,
         **extra,
     })
