@@ -55,17 +55,28 @@ def load_weights(module: RLModule, state: Mapping[str, torch.Tensor]) -> bool:
 
     A state with critics must match the module exactly (actor, critics, target critics). One
     without any critic weights (an inference-only snapshot) loads the actor only and leaves
-    the module's critics as they are. Raises RuntimeError or ValueError on any other mismatch.
+    the module's critics as they are. Any other gap, extra or shape is a ValueError that
+    counts them and names one of each (torch's own message lists every tensor).
     """
-    if any(key.startswith(CRITIC_PREFIXES) for key in state):
-        module.load_state_dict(state, strict=True)
-        return True
-    result = module.load_state_dict(state, strict=False)
-    missing = [key for key in result.missing_keys if not key.startswith(CRITIC_PREFIXES)]
-    if missing or result.unexpected_keys:
-        raise ValueError(f"the weights do not match the module: missing {missing}, "
-                         f"unexpected {result.unexpected_keys}")
-    return False
+    own = module.state_dict()
+    with_critics = any(key.startswith(CRITIC_PREFIXES) for key in state)
+    needed = {key for key in own if with_critics or not key.startswith(CRITIC_PREFIXES)}
+    missing = sorted(needed - state.keys())
+    unexpected = sorted(state.keys() - own.keys())
+    reshaped = sorted(key for key in state.keys() & own.keys() if state[key].shape != own[key].shape)
+    problems = []
+    if missing:
+        problems.append(f"{len(missing)} tensors missing (e.g. {missing[0]})")
+    if unexpected:
+        problems.append(f"{len(unexpected)} tensors the learner lacks (e.g. {unexpected[0]})")
+    if reshaped:
+        key = reshaped[0]
+        problems.append(f"{len(reshaped)} tensors of other shapes (e.g. {key}: "
+                        f"{tuple(state[key].shape)} here, {tuple(own[key].shape)} in the learner)")
+    if problems:
+        raise ValueError("; ".join(problems))
+    module.load_state_dict(state, strict=with_critics)
+    return with_critics
 
 
 def check_sources(config: LeagueConfig) -> dict[str, Path]:
