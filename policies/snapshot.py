@@ -112,7 +112,9 @@ class ModuleController:
         return self._theta_sum / self._theta_count if self._theta_count else float("nan")
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        flat = torch.as_tensor(np.asarray(obs, np.float32).reshape(-1, obs.shape[-1]))
+        # The module may live on a GPU (a learner's, `runners.device`); the simulator is numpy.
+        device = next(self.module.parameters(), torch.empty(0)).device
+        flat = torch.as_tensor(np.asarray(obs, np.float32).reshape(-1, obs.shape[-1]), device=device)
         with torch.no_grad():
             out = self.module.forward_inference({Columns.OBS: flat})
         stored = out[Columns.ACTIONS]
@@ -121,7 +123,7 @@ class ModuleController:
             self.last_theta = float(theta.mean())
             self._theta_sum += float(theta.sum())
             self._theta_count += theta.numel()
-        return out[Columns.ACTIONS_FOR_ENV].numpy().reshape(*obs.shape[:-1], 2)
+        return out[Columns.ACTIONS_FOR_ENV].cpu().numpy().reshape(*obs.shape[:-1], 2)
 
 
 def load_controller(directory: Path, side: str = "defender") -> ModuleController:
