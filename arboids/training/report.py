@@ -66,20 +66,27 @@ def summarize(rows: list[dict], threshold: float = 0.8, tail_minutes: float = 30
             "end_min": end / 60}
 
 
+def save_panels(fig, axes, boids: float, ylabel: str, path: Path) -> None:
+    """The success panels' common finish: Boids as a line, axes, legend, the file."""
+    for ax in axes:
+        ax.axhline(boids, color="black", linestyle="--", linewidth=1, label="Boids")
+        ax.set(ylim=(0, 1))
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(ylabel)
+    axes[1].legend(loc="lower right")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+
+
 def plot_curves(curves: dict[str, list[dict]], boids: float, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
     for ax, (key, scale, label) in zip(axes, (("wall_s", 60.0, "wall-clock minutes"),
                                               ("env_steps", 1000.0, "env steps (thousands)"))):
         for name, rows in curves.items():
             ax.plot([r[key] / scale for r in rows], [r["success_rate"] for r in rows], label=name)
-        ax.axhline(boids, color="black", linestyle="--", linewidth=1, label="Boids")
-        ax.set(xlabel=label, ylim=(0, 1))
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("success rate vs APF (L = 2.0)")
-    axes[1].legend(loc="lower right")
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+        ax.set(xlabel=label)
+    save_panels(fig, axes, boids, "success rate vs APF (L = 2.0)", path)
 
 
 def boids_success(env: EnvConfig, episodes: int, seed: int) -> float:
@@ -205,13 +212,8 @@ def plot_study(curves: dict[str, list[list[dict]]], boids: float, path: Path) ->
             line, = ax.plot(x / scale, np.median(success, axis=0), label=f"{kind} (median of {len(runs)})")
             ax.fill_between(x / scale, success.min(axis=0), success.max(axis=0),
                             color=line.get_color(), alpha=0.2, linewidth=0)
-        ax.axhline(boids, color="black", linestyle="--", linewidth=1, label="Boids")
-        ax.set(xlabel=label, ylim=(0, 1))
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("success rate vs APF")
-    axes[1].legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+        ax.set(xlabel=label)
+    save_panels(fig, axes, boids, "success rate vs APF", path)
     plt.close(fig)
 
 
