@@ -8,7 +8,8 @@ prints, per run, the evaluation curve (env steps, success rate, mean theta, wall
 draws it against wall-clock minutes and env steps, with Boids' success on the same evaluation
 episodes as a line. For each --sweep NAME (the run's latest checkpoint) or NAME=DIR (a snapshot,
 checkpoint or run directory) it prints the success rate against APF for L_agi = 1.5 ... 3.0
-beside Boids (n = 3, deterministic, fixed seed, 200 episodes per point by default).
+(n = 3) and for n = 2 ... 6 defenders (L_agi = 2.0), beside Boids (deterministic, fixed seed,
+200 episodes per point by default): the paper's two robustness figures.
 
 --study OUT regenerates the report of a multi-seed study (`arboids study`, whose runs lie in
 OUT/runs/) without Ray: per defender kind, the median success curve over seeds with its min-max
@@ -36,6 +37,7 @@ from arboids.policies.snapshot import load_controller  # noqa: E402
 from .config import TrainConfig  # noqa: E402
 
 AGILITIES = (1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0)
+TEAM_SIZES = (2, 3, 4, 5, 6)
 THRESHOLD = 0.8
 STUDY_FILE = "study.json"
 
@@ -46,10 +48,22 @@ def read_curve(run_dir: Path) -> list[dict]:
                 for row in csv.DictReader(f)]
 
 
+def outcomes_against_apf(controller, env: EnvConfig, episodes: int, seed: int) -> OutcomeCounts:
+    return OutcomeCounts.from_outcomes(play(env, controller, SCRIPTED_ATTACKERS["apf"], episodes,
+                                            seed, batch=episodes))
+
+
 def agility_sweep(controller, episodes: int, seed: int, n_defenders: int = 3) -> dict[float, OutcomeCounts]:
-    return {agility: OutcomeCounts.from_outcomes(play(
-        EnvConfig(n_defenders=n_defenders, agility=agility), controller, SCRIPTED_ATTACKERS["apf"],
-        episodes, seed, batch=episodes)) for agility in AGILITIES}
+    """Success against APF for L_agi = 1.5 ... 3.0 (the paper's agility figure)."""
+    return {agility: outcomes_against_apf(controller, EnvConfig(n_defenders=n_defenders, agility=agility),
+                                          episodes, seed) for agility in AGILITIES}
+
+
+def team_sweep(controller, episodes: int, seed: int, agility: float = 2.0) -> dict[int, OutcomeCounts]:
+    """Success against APF for n = 2 ... 6 defenders at one agility (the paper's team-size
+    figure; every learned policy here is trained with n = 3 and acts for any n)."""
+    return {n: outcomes_against_apf(controller, EnvConfig(n_defenders=n, agility=agility),
+                                    episodes, seed) for n in TEAM_SIZES}
 
 
 def summarize(rows: list[dict], threshold: float = 0.8, tail_minutes: float = 30.0) -> dict:
@@ -253,7 +267,7 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--run", action="append", default=[], help="NAME=RUN_DIR")
     parser.add_argument("--sweep", action="append", default=[],
-                        help="NAME of a run (its latest checkpoint) or NAME=DIR, swept over L")
+                        help="NAME of a run (its latest checkpoint) or NAME=DIR, swept over L and n")
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=12345)
     parser.add_argument("--figure", type=Path)
@@ -287,11 +301,12 @@ def main() -> None:
         swept[name] = load_controller(Path(directory))
     if swept:
         controllers = {"Boids": SCRIPTED_DEFENDERS["boids"], **swept}
-        results = {name: agility_sweep(c, args.episodes, args.seed) for name, c in controllers.items()}
-        print("| L_agi | " + " | ".join(results) + " |")
-        for agility in AGILITIES:
-            cells = [f"{results[n][agility].success_rate:.3f}" for n in results]
-            print(f"| {agility} | " + " | ".join(cells) + " |")
+        for title, sweep in (("L_agi (n = 3)", agility_sweep), ("n (L_agi = 2.0)", team_sweep)):
+            results = {name: sweep(c, args.episodes, args.seed) for name, c in controllers.items()}
+            print(f"| {title} | " + " | ".join(results) + " |")
+            for point in next(iter(results.values())):
+                cells = [f"{results[n][point].success_rate:.3f}" for n in results]
+                print(f"| {point} | " + " | ".join(cells) + " |")
 
 
 def _named(item: str, flag: str) -> tuple[str, str]:
