@@ -187,6 +187,28 @@ def train(
 
 
 @app.command()
+def export(
+    source: Annotated[Path, typer.Argument(help="A snapshot, training checkpoint or run directory.")],
+    destination: Annotated[Path, typer.Argument(help="New directory for the actor-only snapshot.")],
+    side: Annotated[Literal["defender", "attacker"], typer.Option(
+        help="Which side's policy, where SOURCE is a checkpoint or run.")] = "defender",
+):
+    """Export a policy's actor alone (module.pt + meta.json): what evaluation and warm starts need."""
+    from arboids.league.errors import describe
+    from arboids.policies.snapshot import export_actor
+
+    if destination.exists():
+        typer.secho(f"error: {destination} exists; give a new directory", err=True, fg=typer.colors.RED)
+        raise typer.Exit(2)
+    try:
+        written = export_actor(source, destination, side=side)
+    except (OSError, ValueError, RuntimeError) as err:
+        typer.secho(f"error: {describe(err)}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(2) from None
+    typer.echo(f"actor-only snapshot: {written}")
+
+
+@app.command()
 def study(
     config: Annotated[Path, typer.Argument(exists=True, dir_okay=False, help="Base training config YAML.")],
     seeds: Annotated[int, typer.Option(help="Seeds per defender, 1 to 32: seeds 0 ... N-1.")] = 3,

@@ -1,6 +1,8 @@
 # The README's main job: a small league that finishes in minutes on a 2-core machine.
 # Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
-# frozen pool, then a 20-episode cross-play matrix and the ratings.
+# frozen pool, then a 20-episode cross-play matrix and the ratings. The defender starts from the
+# shipped ARBoids (policies/pretrained/arboids-quick: docs/results.md says how it was made and
+# what it scores), so its network settings are quick.yaml's.
 name: quick
 root: leagues
 env:
@@ -23,5 +25,7 @@ evaluation:
 training:
   sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500, updates_per_step: 0.25,
         actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4}
-  model: {hidden: 64}
+  model: {hidden: 128, theta_init: 0.9, theta_detached: true}
   curriculum: {enabled: false}
+init:
+  defender: policies/pretrained/arboids-quick

@@ -57,6 +57,21 @@ def save_snapshot(module_or_state: RLModule | Mapping | None, kind: str, model_c
     return directory
 
 
+def export_actor(source: Path, destination: Path, side: str = "defender") -> Path:
+    """Write an actor-only copy of a snapshot, checkpoint or run to `destination`.
+
+    The copy holds only what acting needs. The critics and their targets are dropped, which
+    makes it about 5x smaller; a warm start from it begins with fresh critics. The meta
+    (kind, model_config, env_steps, success_rate) is kept.
+    """
+    directory = resolve_snapshot(Path(source), side)
+    meta = read_meta(directory)
+    state = torch.load(directory / MODULE_FILE, weights_only=True, map_location="cpu")
+    actor = {key: value for key, value in state.items() if not key.startswith(("qf", "target_"))}
+    extra = {k: v for k, v in meta.items() if k not in ("kind", "side", "model_config", "format")}
+    return save_snapshot(actor, meta["kind"], meta["model_config"], Path(destination), **extra)
+
+
 def resolve_snapshot(directory: Path, side: str = "defender") -> Path:
     """The snapshot directory for a snapshot, checkpoint (its `side/`) or run directory."""
     directory = Path(directory)

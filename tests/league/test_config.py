@@ -30,7 +30,8 @@ def test_the_quick_league_is_small_and_its_training_section_validates():
     assert config.total_env_steps <= 20_000
     sides = [phase.side for phase in config.phases]
     assert sides[0] == "defender" and all(a != b for a, b in zip(sides, sides[1:]))
-    assert config.training.model.hidden == 64
+    assert config.training.model.hidden == 128  # the shipped ARBoids it starts from
+    assert (CONFIGS.parent / config.init.defender / "module.pt").is_file()
     assert config.learner_steps("defender") == sum(p.env_steps for p in config.phases if p.side == "defender")
 
 

@@ -1,6 +1,7 @@
 """Snapshots: save -> load gives identical deterministic actions; bad snapshots are refused."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from arboids.policies.snapshot import (
     META_FILE,
     MODULE_FILE,
     controller_for,
+    export_actor,
     load_controller,
     load_module,
     save_snapshot,
@@ -73,3 +75,24 @@ def test_bad_snapshots_are_refused(tmp_path):
         load_module(tmp_path / "rp")
     with pytest.raises(ValueError, match="unknown policy kind"):
         save_snapshot(None, "nope", {}, tmp_path / "x")
+
+
+def test_export_keeps_the_actor_and_acts_identically(tmp_path):
+    full = module_spec("arboids", {"hidden": 16}).build()
+    full.make_target_networks()
+    source = save_snapshot(full, "arboids", {"hidden": 16}, tmp_path / "full", env_steps=7)
+    exported = export_actor(source, tmp_path / "actor")
+    keys = torch.load(exported / "module.pt", weights_only=True).keys()
+    assert keys and not any(k.startswith(("qf", "target_")) for k in keys)
+    assert json.loads((exported / "meta.json").read_text())["env_steps"] == 7
+    _, obs = core.reset(EnvConfig(), np.random.default_rng(0), 8)
+    np.testing.assert_array_equal(load_controller(source)(obs.defender),
+                                  load_controller(exported)(obs.defender))
+
+
+def test_the_shipped_arboids_defender_loads_weights_only_and_is_small():
+    shipped = Path(__file__).resolve().parents[2] / "policies" / "pretrained" / "arboids-quick"
+    assert (shipped / "module.pt").stat().st_size < 400_000
+    controller = controller_for("arboids", shipped)  # torch.load(weights_only=True) inside
+    _, obs = core.reset(EnvConfig(), np.random.default_rng(1), 4)
+    assert controller(obs.defender).shape == (4, 3, 2)
