@@ -223,3 +223,21 @@ def test_the_curriculum_runs_across_a_learners_phases(ray_local, tmp_path):
         assert algo.agility_range() == (2.0, 3.0)
     finally:
         algo.stop()
+
+
+def test_progress_is_recorded_when_every_iteration_ends_in_a_snapshot(ray_local, tmp_path, monkeypatch):
+    # The tiny league's iteration is 200 env steps (8 episodes x 25 steps), as is snapshot_every.
+    league = service.create_league(tiny_config(tmp_path, "steady", [
+        {"side": "defender", "env_steps": 600, "snapshot_every": 200}]))
+    recorded = []
+    real = service.record_phase_progress
+
+    def record(league_, index, env_steps):
+        recorded.append(env_steps)
+        return real(league_, index, env_steps)
+
+    monkeypatch.setattr(service, "record_phase_progress", record)
+    phases.run_phase(league, service.next_phase(league))
+    assert {"defender-p0-200", "defender-p0-400", "defender-p0-600"} <= {m.name for m in service.pool(league)}
+    assert recorded[1:] == [200, 400]  # after each mid-phase snapshot; the last one completes it
+    assert service.status(league).phases[0].status == "completed"
