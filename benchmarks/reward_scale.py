@@ -1,12 +1,16 @@
-"""How large the shaped formation reward is against the terminal ones, under Boids vs APF.
+"""How large a side's shaped reward is against its terminal ones, under Boids vs APF.
 
-The formation reward (SPEC section 5) is paid every step; a collision ends the episode with
--50. If the discounted formation reward still to come is below -50, a learner is better off
-colliding than carrying on. This plays Boids vs APF episodes (n = 3, L = 2.0 by default) and
-prints the per-step formation reward and, over every visited state, the discounted sum of the
-formation reward left in the episode.
+Defender (default): the formation reward (SPEC section 5) is paid every step, and a collision
+ends the episode with -50. If the discounted formation reward still to come is below -50, a
+learner is better off colliding than carrying on.
+Attacker (`--side attacker`): the release's shaping (proximity, heading, range -0.1 |x_A|) is
+paid every step, and being captured ends the episode with -100. If the discounted shaping still
+to come is below -100, an attacker is better off being captured than carrying on.
+This plays Boids vs APF episodes (n = 3, L = 2.0 by default) and prints the per-step shaped
+reward and, over every visited state, the discounted sum of the shaping left in the episode.
 
-    python benchmarks/reward_scale.py [--episodes 40] [--agility 2.0] [--gamma 0.99] [--json]
+    python benchmarks/reward_scale.py [--side defender|attacker] [--episodes 40] [--agility 2.0]
+        [--gamma 0.99] [--json]
 """
 
 from __future__ import annotations
@@ -19,9 +23,14 @@ from arboids.envs import TargetDefenseEnv
 from arboids.envs.observations import A_APF, A_BOIDS
 from arboids.envs.rewards import COLLISION_PENALTY
 
+# The terminal reward that ends an episode early, for each side: what shaping is weighed against.
+EARLY_END = {"defender": ("colliding", COLLISION_PENALTY), "attacker": ("being captured", -100.0)}
 
-def formation_rewards(episodes: int, agility: float) -> list[np.ndarray]:
-    """defender_0's formation reward on each non-final step, one array per episode."""
+
+def shaped_rewards(episodes: int, agility: float, side: str) -> list[np.ndarray]:
+    """The side's reward on each non-final step (the shaping alone), one array per episode:
+    defender_0's formation reward, or the attacker's shaping."""
+    agent = "defender_0" if side == "defender" else "attacker_0"
     env = TargetDefenseEnv(n_defenders=3, agility=agility)
     out = []
     for seed in range(episodes):
@@ -31,8 +40,8 @@ def formation_rewards(episodes: int, agility: float) -> list[np.ndarray]:
             actions = {name: obs[name][A_BOIDS] for name in env.defenders}
             actions["attacker_0"] = obs["attacker_0"][A_APF]
             obs, reward, *_ = env.step(actions)
-            if env.agents:  # before the last step the reward is the formation term alone
-                rewards.append(reward["defender_0"])
+            if env.agents:  # before the last step the reward is the shaping alone
+                rewards.append(reward[agent])
         out.append(np.array(rewards))
     return out
 
@@ -49,6 +58,7 @@ def discounted_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--side", choices=sorted(EARLY_END), default="defender")
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--agility", type=float, default=2.0)
     parser.add_argument("--gamma", type=float, default=0.99)
@@ -56,17 +66,18 @@ def main() -> None:
     args = parser.parse_args()
     if args.episodes < 1 or not 0 < args.gamma <= 1:
         parser.error("--episodes must be >= 1 and --gamma in (0, 1]")
-    episodes = formation_rewards(args.episodes, args.agility)
+    episodes = shaped_rewards(args.episodes, args.agility, args.side)
+    ending, penalty = EARLY_END[args.side]
     steps = np.concatenate(episodes)
     to_go = np.concatenate([discounted_to_go(r, args.gamma) for r in episodes])
     report = {
-        "episodes": args.episodes, "agility": args.agility, "gamma": args.gamma,
+        "side": args.side, "episodes": args.episodes, "agility": args.agility, "gamma": args.gamma,
         "steps": int(steps.size),
-        "formation_mean": float(steps.mean()),
-        "formation_p10_p50_p90": [float(v) for v in np.percentile(steps, [10, 50, 90])],
+        "shaping_mean": float(steps.mean()),
+        "shaping_p10_p50_p90": [float(v) for v in np.percentile(steps, [10, 50, 90])],
         "share_of_steps_negative": float((steps < 0).mean()),
         "to_go_mean": float(to_go.mean()),
-        "share_of_states_where_colliding_pays": float((to_go < COLLISION_PENALTY).mean()),
+        f"share_of_states_where_{ending.replace(' ', '_')}_pays": float((to_go < penalty).mean()),
     }
     if args.json:
         print(json.dumps(report))
