@@ -10,7 +10,7 @@ This plays Boids vs APF episodes (n = 3, L = 2.0 by default) and prints the per-
 reward and, over every visited state, the discounted sum of the shaping left in the episode.
 
     python benchmarks/reward_scale.py [--side defender|attacker] [--episodes 40] [--agility 2.0]
-        [--gamma 0.99] [--json]
+        [--gamma 0.99] [--attacker-range-weight 0.1] [--json]
 """
 
 from __future__ import annotations
@@ -27,11 +27,12 @@ from arboids.envs.rewards import COLLISION_PENALTY
 EARLY_END = {"defender": ("colliding", COLLISION_PENALTY), "attacker": ("being captured", -100.0)}
 
 
-def shaped_rewards(episodes: int, agility: float, side: str) -> list[np.ndarray]:
+def shaped_rewards(episodes: int, agility: float, side: str,
+                   attacker_range_weight: float = 0.1) -> list[np.ndarray]:
     """The side's reward on each non-final step (the shaping alone), one array per episode:
     defender_0's formation reward, or the attacker's shaping."""
     agent = "defender_0" if side == "defender" else "attacker_0"
-    env = TargetDefenseEnv(n_defenders=3, agility=agility)
+    env = TargetDefenseEnv(n_defenders=3, agility=agility, attacker_range_weight=attacker_range_weight)
     out = []
     for seed in range(episodes):
         obs, _ = env.reset(seed=seed)
@@ -62,11 +63,15 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--agility", type=float, default=2.0)
     parser.add_argument("--gamma", type=float, default=0.99)
+    parser.add_argument("--attacker-range-weight", type=float, default=0.1,
+                        help="env.attacker_range_weight (release: 0.1)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     if args.episodes < 1 or not 0 < args.gamma <= 1:
         parser.error("--episodes must be >= 1 and --gamma in (0, 1]")
-    episodes = shaped_rewards(args.episodes, args.agility, args.side)
+    if not 0 <= args.attacker_range_weight <= 1:
+        parser.error("--attacker-range-weight must be in [0, 1]")
+    episodes = shaped_rewards(args.episodes, args.agility, args.side, args.attacker_range_weight)
     ending, penalty = EARLY_END[args.side]
     steps = np.concatenate(episodes)
     to_go = np.concatenate([discounted_to_go(r, args.gamma) for r in episodes])

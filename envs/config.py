@@ -47,6 +47,10 @@ class EnvConfig(BaseModel):
     current_std_yaw: float = Field(0.02, ge=0, description="Std (rad/s) of the yaw current.")
     apf_noise: float = Field(0.3, ge=0, description="Std of the APF attacker's force noise.")
     formation_reward: bool = Field(True, description="Include r_form in the defender reward.")
+    attacker_range_weight: float = Field(
+        0.1, ge=0, le=1, description="Weight of the attacker's range penalty -w |x_A| per step "
+        "(release: 0.1). At 0.1 it outweighs the -100 of a capture in 76% of the states APF "
+        "visits, so being captured pays (benchmarks/reward_scale.py --side attacker).")
 
     @field_validator("agility")
     @classmethod

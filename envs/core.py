@@ -159,7 +159,7 @@ def step(cfg: EnvConfig, state: State, actions: np.ndarray, noise: Noise) -> Ste
         obs=observe(cfg, new, noise),
         defender_reward=total,
         reward_parts={"main": main, "formation": formation, "collision": collision},
-        attacker_reward=rewards.attacker_reward(outcome, x, y, psi),
+        attacker_reward=rewards.attacker_reward(outcome, x, y, psi, cfg.attacker_range_weight),
         outcome=outcome,
         terminated=(outcome != Outcome.RUNNING) & (outcome != Outcome.TIMEOUT),
         truncated=outcome == Outcome.TIMEOUT,

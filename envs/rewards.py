@@ -54,8 +54,9 @@ def defender_rewards(outcome, collided, x, y):
 
 
 @kernel
-def attacker_reward(outcome, x, y, psi):
-    """Release attacker reward (B,): proximity penalty, heading bonus, range penalty, terminal."""
+def attacker_reward(outcome, x, y, psi, range_weight):
+    """Release attacker reward (B,): proximity penalty, heading bonus, range penalty
+    (-range_weight |x_A|; the release's weight is 0.1), terminal."""
     batch, n = x.shape[0], x.shape[1] - 1
     reward = np.zeros(batch)
     for b in range(batch):
@@ -65,7 +66,7 @@ def attacker_reward(outcome, x, y, psi):
             nearest = min(nearest, np.hypot(ax - x[b, i], ay - y[b, i]))
         if nearest < ATTACKER_SENSING:
             reward[b] -= 5.0 / max(nearest, EPS)
-        reward[b] += 0.5 * np.cos(np.arctan2(-ay, -ax) - psi[b, n]) - 0.1 * np.hypot(ax, ay)
+        reward[b] += 0.5 * np.cos(np.arctan2(-ay, -ax) - psi[b, n]) - range_weight * np.hypot(ax, ay)
         if outcome[b] == _BREACH:
             reward[b] += 100.0
         elif outcome[b] == _CAPTURE:

@@ -88,7 +88,7 @@ def test_formation_reward_prefers_spread_defenders():
 def test_attacker_reward_terms():
     state = make_state([(60, 10)], (50, 0), psi=[0.0, np.pi])  # 14.1 m from the defender, facing the target
     code, _ = outcomes.judge(state.x, state.y, state.t, 300, False)
-    reward = rewards.attacker_reward(code, state.x, state.y, state.psi)[0]
+    reward = rewards.attacker_reward(code, state.x, state.y, state.psi, 0.1)[0]
     assert reward == pytest.approx(-5 / np.hypot(10, 10) + 0.5 - 0.1 * 50)
 
 
@@ -104,3 +104,16 @@ def test_formation_reward_switch_removes_it_from_the_total():
     np.testing.assert_allclose(with_form.defender_reward - without.defender_reward,
                                with_form.reward_parts["formation"])
     assert np.all(with_form.reward_parts["formation"] != 0)
+
+
+def test_attacker_range_weight_scales_only_the_range_term():
+    from arboids.envs import core
+
+    state = make_state([(20, 0), (-20, 5)], (50, 0))
+    actions = np.zeros((1, 3, 2))
+    noise = core.sample_noise(EnvConfig(n_defenders=2), np.random.default_rng(0), 1)
+    release = core.step(EnvConfig(n_defenders=2), state, actions, noise)
+    light = core.step(EnvConfig(n_defenders=2, attacker_range_weight=0.01), state, actions, noise)
+    x, y = release.state.x[0, -1], release.state.y[0, -1]
+    assert release.attacker_reward[0] - light.attacker_reward[0] == pytest.approx(-0.09 * np.hypot(x, y))
+    np.testing.assert_array_equal(release.defender_reward, light.defender_reward)
