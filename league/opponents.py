@@ -1,12 +1,12 @@
-"""The frozen side of a league phase, played inside the training env.
+"""The frozen side a learner plays against, inside the batched env runner.
 
-The learner's env runners never hold the frozen pool as RLlib modules: each env draws the
-opponent of every episode from the pool (`OpponentSampler`) and plays it with the member's
-numpy controller, loaded once from its snapshot (weights_only). This sidesteps two RLlib 2.60
-traps (RLLIB-NOTES): a module added with `add_module` acts with fresh random weights until
-its weights are pushed, and a frozen module kept on the learner still gets optimizer steps
-and target updates. The learner's win rate against each opponent (for PFSP) is tracked from
-these training episodes, by the env that played them.
+The learner's env runner never holds the frozen pool as RLlib modules: it draws the opponent
+of every episode from the pool (`OpponentSampler`) and plays it with the member's numpy
+controller, loaded once from its snapshot (weights_only). This sidesteps two RLlib 2.60 traps
+(docs/league.md): a module added with `add_module` acts with fresh random weights until its
+weights are pushed, and a frozen module kept on the learner still gets optimizer steps and
+target updates. The learner's win rate against each opponent (for PFSP) is tracked from these
+training episodes (`arboids.training.runner.BatchedEnvRunner`).
 """
 
 from __future__ import annotations

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from arboids.policies.kinds import other_side
 from tqdm import tqdm
 
 from . import curves, service
@@ -46,13 +47,9 @@ def learner_kind(league: LeagueHandle, side: str) -> str:
     return kind_of(league.config.training, side)
 
 
-def frozen_side(side: str) -> str:
-    return "attacker" if side == "defender" else "defender"
-
-
 def opponents_of(league: LeagueHandle, side: str, names: list[str] | None = None) -> list[dict]:
     """The frozen pool a learner of `side` plays against (all members, or just `names`)."""
-    members = service.pool(league, frozen_side(side))
+    members = service.pool(league, other_side(side))
     if names is not None:
         members = [m for m in members if m.name in names]
     return [{"name": m.name, "kind": m.kind,
@@ -193,8 +190,9 @@ def start_learner(league: LeagueHandle, side: str,
     try:
         if pointer is not None:
             algo.restore_from_path(str(pointer.checkpoint_path(league)))
-        else:
+        else:  # a new learner: its warm start, or else its prior start (they exclude each other)
             apply(league, algo, side)
+            algo.start_at_prior()
     except BaseException:
         algo.stop()
         raise

@@ -25,7 +25,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import torch
-from arboids.policies.kinds import module_spec
+from arboids.policies.kinds import ROLES, module_spec
 from arboids.policies.snapshot import MODULE_FILE, read_meta, resolve_snapshot
 from ray.rllib.core.rl_module.rl_module import RLModule
 
@@ -37,7 +37,6 @@ from .service import LeagueHandle
 from .storage.models import PoolMember
 
 logger = logging.getLogger(__name__)
-SIDES = ("defender", "attacker")
 CRITIC_PREFIXES = ("qf", "target_qf")  # the twin critics and their targets, in a state_dict
 SCRIPTED_NAMES = {name for name, _, _ in service.SCRIPTED_MEMBERS}
 
@@ -87,7 +86,7 @@ def check_sources(config: LeagueConfig) -> dict[str, Path]:
     here only for not being scripted (the member may be imported after creation).
     """
     found = {}
-    for side in SIDES:
+    for side in ROLES:
         source = config.init.source(side)
         if source is None:
             continue

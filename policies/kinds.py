@@ -36,6 +36,12 @@ MODULES: dict[str, type[RLModule]] = {
 SIDES = {"arboids": "defender", "rp": "defender", "sac": "defender", "boids": "defender",
          "attacker_sac": "attacker", "apf": "attacker"}
 SCRIPTED = ("boids", "apf")
+ROLES = ("defender", "attacker")  # the two sides of the game
+
+
+def other_side(side: str) -> str:
+    """The side that plays against `side`."""
+    return "attacker" if side == "defender" else "defender"
 
 
 def check_kind(kind: str) -> str:

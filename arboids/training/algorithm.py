@@ -63,13 +63,13 @@ from ray.rllib.utils.metrics import (
 from torch.nn import functional
 
 from arboids.envs.config import EnvConfig
-from arboids.policies.kinds import module_spec
+from arboids.policies.kinds import ROLES, module_spec
 from arboids.policies.sac import SACModule
 
 from .config import TrainingSettings, agility_range
 from .prior import clone_prior
 from .replay import FlatReplay, replay_rows
-from .runner import SIDES, BatchedEnvRunner, runner_env_config
+from .runner import BatchedEnvRunner, runner_env_config
 
 Side = Literal["defender", "attacker"]
 logger = logging.getLogger(__name__)
@@ -262,14 +262,19 @@ class LeagueSAC(SAC):
         self.seconds = {"learner": 0.0}
         self._update_debt = 0.0
         self._pushed_runner_settings = None
-        # A fresh learner starts at its prior; a restored one then overwrites these weights.
-        self.prior_fit = {}
-        if self.settings.prior.clone_steps and self.side == "defender":
-            start_env = self.env_config.model_copy(update={"agility": self.agility_range()})
-            self.prior_fit = clone_prior(self.learner_module(), self.settings.defender, start_env,
-                                         self.settings.prior, self.settings.seed)
-            self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
-                                               policies=[self.side], inference_only=True)
+        self.prior_fit: dict[str, float] = {}
+
+    def start_at_prior(self) -> None:
+        """A fresh defender learner's start, when `prior.clone_steps` asks for it: a_DRL cloned
+        onto the Boids prior (`prior.clone_prior`), on the learner and the env runner. Called by
+        whoever knows the learner is new (not restored from a checkpoint), before it acts."""
+        if not self.settings.prior.clone_steps or self.side != "defender":
+            return
+        start_env = self.env_config.model_copy(update={"agility": self.agility_range()})
+        self.prior_fit = clone_prior(self.learner_module(), self.settings.defender, start_env,
+                                     self.settings.prior, self.settings.seed)
+        self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
+                                           policies=[self.side], inference_only=True)
 
     def learner_module(self):
         """The learner's (full, trained) module."""
@@ -359,8 +364,8 @@ def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, tota
     sampling: how each episode draws its opponent (`FrozenOpponents` keywords: mode,
     weighting, k, window, ensemble); default uniform over the pool.
     """
-    if side not in SIDES:
-        raise ValueError(f"side must be one of {SIDES}, got {side!r}")
+    if side not in ROLES:
+        raise ValueError(f"side must be one of {ROLES}, got {side!r}")
     kind = learner_kind(settings, side)
     sac, runners = settings.sac, settings.runners
     device = learner_device(runners.device)

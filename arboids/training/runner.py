@@ -52,13 +52,7 @@ from arboids.envs import core
 from arboids.envs.config import EnvConfig
 from arboids.envs.outcomes import OUTCOME_NAMES, Outcome, defenders_win
 from arboids.league.opponents import FrozenOpponents
-from arboids.policies.kinds import MODULES, observation_space
-
-SIDES = ("defender", "attacker")
-
-
-def other_side(side: str) -> str:
-    return "attacker" if side == "defender" else "defender"
+from arboids.policies.kinds import MODULES, observation_space, other_side
 
 
 @dataclass(frozen=True)

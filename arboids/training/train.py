@@ -152,7 +152,9 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     algo = build_trainer(cfg)
     resume = latest_checkpoint(run_dir)
     spent = 0.0  # training wall time of earlier invocations
-    if resume is not None:
+    if resume is None:
+        algo.start_at_prior()
+    else:
         algo.restore_from_path(resume / "algorithm")
         if (resume / PROGRESS_FILE).is_file():
             spent = float(json.loads((resume / PROGRESS_FILE).read_text())["wall_s"])

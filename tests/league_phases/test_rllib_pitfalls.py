@@ -1,4 +1,4 @@
-"""Guards against two RLlib 2.60 traps (RLLIB-NOTES) in how the league freezes opponents.
+"""Guards against two RLlib 2.60 traps (docs/league.md) in how the league freezes opponents.
 
 1. A module added to a running algorithm reaches the env runners before its weights do, so its
    first rollouts act with fresh random weights. Here frozen members never become RLlib

@@ -36,6 +36,8 @@ def test_the_engine_starts_a_fresh_learner_at_its_prior_everywhere(ray_local):
     algo = build_algorithm(cfg, env=cfg.env, side="defender", total_steps=1000,
                            opponents=[{"name": "apf", "kind": "apf", "path": None}])
     try:
+        assert algo.prior_fit == {}  # built, not started: a restore would overwrite a clone
+        algo.start_at_prior()
         assert algo.prior_fit["held_out_mse"] < 0.01
         states = torch.from_numpy(prior_states(EnvConfig(), 2, seed=7))
         for module in (algo.learner_module(), algo.env_runner.module["defender"]):
