@@ -46,6 +46,7 @@ DEFAULT_MODEL_CONFIG: dict[str, Any] = {
     "theta_init": 0.1,  # ARBoids: theta of the untrained adapter (bias), near the Boids prior
     "theta_min": 0.0,  # ARBoids: lower bound of theta (0: the paper's [0, 1])
     "theta_detached": False,  # ARBoids: theta's gradient reaches the adapter only, not the trunk
+    "critic_action": "stored",  # what the critics score: "stored" or "executed"
 }
 
 THRUST_SPACE = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -67,7 +68,8 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         self.pi_encoder = self.build_encoder(hidden, action_dim=0)
         self.pi = self.build_head(hidden)
         if not self.inference_only:
-            action_dim = self.stored_action_space.shape[0]
+            action_dim = (THRUST_SPACE if self.settings["critic_action"] == "executed"
+                          else self.stored_action_space).shape[0]
             self.qf_encoder = self.build_encoder(hidden, action_dim, copies=2)
             self.qf = StackedLinear(hidden, 1, copies=2)
         self.uniform_exploration = False
@@ -91,6 +93,12 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
 
     def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
         """The executed thrust command for a stored action."""
+        return stored
+
+    def critic_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
+        """The action the critics score (`critic_action` of the model config)."""
+        if self.settings["critic_action"] == "executed":
+            return self.env_action(obs, stored)
         return stored
 
     # ---- RLModule forward passes ------------------------------------------------------------
@@ -124,7 +132,8 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         now, then = self.features(obs), self.features(next_obs)
         observed = self.qf_encoder.observe(now)
         out = dict(zip((QF_PREDS, QF_TWIN_PREDS),
-                       self.qf(self.qf_encoder.decide(observed, stored)).squeeze(-1)))
+                       self.qf(self.qf_encoder.decide(observed, self.critic_action(obs, stored)))
+                       .squeeze(-1)))
         action, out["logp_resampled"] = self.policy(obs, sample=True, explore=False, features=now)
         # The actor's loss needs dQ/d(action) but must not move the critics. The observation's
         # embedding is data to it (detached), so the critics re-run only from the action on.
@@ -132,14 +141,16 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         for p in critic_params:
             p.requires_grad_(False)
         out["q_curr"] = self.compute_q_values(
-            {Columns.OBS: obs, Columns.ACTIONS: action, OBSERVED: observed.detach()})
+            {Columns.OBS: obs, Columns.ACTIONS: self.critic_action(obs, action),
+             OBSERVED: observed.detach()})
         for p in critic_params:
             p.requires_grad_(True)
         with torch.no_grad():
             next_action, out["logp_next_resampled"] = self.policy(next_obs, sample=True, explore=False,
                                                                   features=then)
             out["q_target_next"] = self.forward_target(
-                {Columns.OBS: next_obs, Columns.ACTIONS: next_action, FEATURES: then})
+                {Columns.OBS: next_obs, Columns.ACTIONS: self.critic_action(next_obs, next_action),
+                 FEATURES: then})
         return out
 
     # ---- critics and target networks --------------------------------------------------------

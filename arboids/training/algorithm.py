@@ -67,7 +67,7 @@ from arboids.policies.kinds import ROLES, module_spec
 from arboids.policies.sac import SACModule
 
 from .config import TrainingSettings, agility_range
-from .prior import clone_prior
+from .prior import clone_prior, deterministic_a_drl, prior_action
 from .replay import FlatReplay, replay_rows
 from .runner import BatchedEnvRunner, runner_env_config
 
@@ -112,7 +112,7 @@ class LeagueSACLearner(SACTorchLearner):
         pulled about by a critic that has not learned yet).
         """
         module = self._module[module_id]
-        sac = TrainingSettings.model_validate(self.config.arboids_train_config["training"]).sac
+        sac = self.training_settings().sac
         separate_theta = hasattr(module, "theta_parameters") and (
             sac.theta_lr is not None or sac.theta_delay_steps > 0)
         theta = list(module.theta_parameters()) if separate_theta else []
@@ -150,10 +150,40 @@ class LeagueSACLearner(SACTorchLearner):
         critic_loss = (functional.huber_loss(fwd_out[QF_PREDS], target)
                        + functional.huber_loss(fwd_out[QF_TWIN_PREDS], target))
         actor_loss = (alpha * logp - fwd_out["q_curr"]).mean()
+        anchor = self.anchor_weight(module_id)
+        if anchor:
+            actor_loss = actor_loss + anchor * self.anchor_loss(module_id, batch, fwd_out["q_curr"])
         alpha_loss = -(log_alpha * (logp.detach() + self.target_entropy[module_id])).mean()
         self.metrics.log_dict({POLICY_LOSS_KEY: actor_loss, QF_LOSS_KEY: critic_loss,
                                "alpha_value": alpha[0]}, key=module_id, window=1)
         return actor_loss + critic_loss + alpha_loss
+
+    def anchor_weight(self, module_id: str) -> float:
+        """`prior.anchor_weight`, decayed to the learner's env step (the one RLlib passed with
+        the previous update call: a lag of one sample), for a defender with a prior."""
+        training = self.training_settings()
+        if module_id != "defender" or training.defender == "sac":
+            return 0.0
+        return training.prior.anchor_at(getattr(self, "_env_steps", 0))
+
+    def anchor_loss(self, module_id: str, batch, q_curr: torch.Tensor) -> torch.Tensor:
+        """mean|Q| x the mean squared distance of the deterministic a_DRL from the prior action.
+
+        The deterministic a_DRL (not the sampled one) so that the anchor pulls on the mean only
+        and leaves the exploration noise to the entropy term. Scaled by the current |Q| (held
+        constant), so a weight keeps its meaning as the critic's values grow (TD3+BC's rule).
+        """
+        training = self.training_settings()
+        obs = batch[Columns.OBS]
+        distance = (deterministic_a_drl(self.module[module_id], obs)
+                    - prior_action(training.defender, obs, training.prior.clone_limit))
+        return q_curr.detach().abs().mean() * distance.pow(2).sum(-1).mean()
+
+    def training_settings(self) -> TrainingSettings:
+        if not hasattr(self, "_training_settings"):
+            self._training_settings = TrainingSettings.model_validate(
+                self.config.arboids_train_config["training"])
+        return self._training_settings
 
     def compute_gradients(self, loss_per_module, **kwargs):
         """One backward pass of each module's total loss, where the stock learner runs one per
@@ -223,6 +253,7 @@ class LeagueSACLearner(SACTorchLearner):
     def after_gradient_based_update(self, *, timesteps) -> None:
         # Learning-rate schedules only; the target update happens in `apply_gradients`.
         Learner.after_gradient_based_update(self, timesteps=timesteps)
+        self._env_steps = timesteps.get(NUM_ENV_STEPS_SAMPLED_LIFETIME, 0)
 
 
 class LeagueSACConfig(SACConfig):

@@ -42,6 +42,10 @@ class ModelSettings(_Section):
                              "theta); 0: the paper's [0, 1].")
     theta_detached: bool = Field(False, description="ARBoids: theta's gradient trains the adapter "
                                  "only, not the shared actor trunk or a_DRL (paper: not said).")
+    critic_action: Literal["stored", "executed"] = Field(
+        "stored", description="What the critics score: the stored action (ARBoids: (a_DRL, "
+        "theta), the paper's critic) or the executed thrust (ARBoids' blend, RP's clipped sum), "
+        "whose gradient reaches a_DRL and theta by the chain rule. Vanilla SAC: the same.")
 
 
 class SACSettings(_Section):
@@ -133,6 +137,19 @@ class PriorSettings(_Section):
                                "to [-limit, limit]. Boids often commands full thrust (+-1), where "
                                "a tanh-squashed a_DRL saturates and SAC's entropy term pulls hard "
                                "on it; below 1 the clone stays off the saturation.")
+    anchor_weight: float = Field(0.0, ge=0, le=100, description="ARBoids / RP: weight w of a "
+                                 "term in the actor loss that holds the deterministic a_DRL at "
+                                 "the prior action, w * mean|Q| * mean squared error (scaled by "
+                                 "|Q| so that w means the same whatever the rewards' scale); "
+                                 "0: off (plain SAC).")
+    anchor_steps: int = Field(0, ge=0, description="Env steps over which the anchor's weight "
+                              "falls linearly from anchor_weight to 0; 0: it stays constant.")
+
+    def anchor_at(self, env_steps: int) -> float:
+        """The anchor's weight after `env_steps` of the learner's env steps."""
+        if not self.anchor_steps:
+            return self.anchor_weight
+        return self.anchor_weight * max(0.0, 1.0 - env_steps / self.anchor_steps)
 
 
 class TrainingSettings(_Section):
@@ -154,8 +171,9 @@ class TrainingSettings(_Section):
 
     @model_validator(mode="after")
     def _clone_needs_a_prior(self):
-        if self.prior.clone_steps and self.defender == "sac":
-            raise ValueError("prior.clone_steps: vanilla SAC has no Boids prior to start from")
+        if self.defender == "sac" and (self.prior.clone_steps or self.prior.anchor_weight):
+            raise ValueError("prior.clone_steps / prior.anchor_weight: vanilla SAC has no Boids "
+                             "prior to start from or to be held at")
         return self
 
 

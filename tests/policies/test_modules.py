@@ -158,3 +158,23 @@ def test_theta_min_keeps_theta_and_its_noise_above_the_bound():
     paper = module_spec("arboids", {**MODEL, "theta_noise": 0.5}).build()
     with torch.no_grad():
         assert (paper.forward_exploration({Columns.OBS: obs})[Columns.ACTIONS][:, 2] < 0.3).any()
+
+
+@pytest.mark.parametrize("critic_action", ["stored", "executed"])
+def test_critic_action_says_what_the_critics_score(critic_action):
+    """Two stored ARBoids actions that execute the same thrust (a_DRL = a_Boids, any theta)
+    get the same Q exactly when the critics score the executed action."""
+    torch.manual_seed(0)
+    module = module_spec("arboids", {**MODEL, "critic_action": critic_action}).build()
+    module.make_target_networks()
+    obs = observations("arboids", 3, batch=8)
+    a_boids = obs[:, A_BOIDS]
+
+    def q_of(theta: float) -> torch.Tensor:
+        stored = torch.cat([a_boids, torch.full((len(obs), 1), theta)], -1)
+        out = module.forward_train({Columns.OBS: obs, Columns.NEXT_OBS: obs, Columns.ACTIONS: stored})
+        return out["qf_preds"]
+
+    assert module.qf_encoder.action[0].weight.shape[1] == (2 if critic_action == "executed" else 3)
+    same = torch.allclose(q_of(0.2), q_of(0.9))
+    assert same == (critic_action == "executed")

@@ -7,6 +7,7 @@ from arboids.envs.config import EnvConfig
 from arboids.envs.observations import A_BOIDS
 from arboids.policies.kinds import module_spec
 from pydantic import ValidationError
+from ray.rllib.core.columns import Columns
 
 from arboids.training.algorithm import build_algorithm
 from arboids.training.config import PriorSettings, TrainConfig
@@ -52,3 +53,47 @@ def test_vanilla_sac_has_no_prior_to_clone():
     with pytest.raises(ValidationError, match="no Boids prior"):
         TrainConfig.model_validate({"defender": "sac", "prior": {"clone_steps": 10}})
     assert np.isclose(TrainConfig().prior.clone_steps, 0)  # off unless asked for (paper: random)
+
+
+def test_the_anchor_fades_linearly_and_needs_a_prior():
+    anchor = PriorSettings(anchor_weight=2.0, anchor_steps=1000)
+    assert [anchor.anchor_at(s) for s in (0, 250, 1000, 5000)] == [2.0, 1.5, 0.0, 0.0]
+    assert PriorSettings(anchor_weight=2.0).anchor_at(10**9) == 2.0  # no anchor_steps: constant
+    with pytest.raises(ValidationError, match="no Boids"):
+        TrainConfig.model_validate({"defender": "sac", "prior": {"anchor_weight": 1.0}})
+
+
+def test_the_anchor_adds_its_term_to_the_actor_loss_only(ray_local):
+    """Actor loss with the anchor = SAC's actor loss + w(t) mean|Q| |a_DRL - a_Boids|^2, and
+    its gradient reaches the actor alone."""
+    cfg = TrainConfig.model_validate({
+        "total_steps": 4000, "model": {"hidden": 16, "theta_init": 0.5},
+        "prior": {"anchor_weight": 2.0, "anchor_steps": 1000},
+        "sac": {"batch_size": 16, "warmup_steps": 40, "buffer_size": 5000},
+        "runners": {"envs_per_runner": 8, "steps_per_iteration": 200}})
+    algo = build_algorithm(cfg, env=cfg.env, side="defender", total_steps=4000,
+                           opponents=[{"name": "apf", "kind": "apf", "path": None}])
+    try:
+        algo.train()
+        learner = algo.learner_group._learner
+        module = learner.module["defender"]
+        batch = {"defender": {k: torch.as_tensor(v) for k, v in algo.replay.sample(16).items()}}
+
+        def losses_at(env_steps: int):
+            learner._env_steps = env_steps
+            torch.manual_seed(3)  # the same resampled actions in every pass
+            fwd = learner.module.forward_train(batch)
+            return fwd["defender"], learner.compute_losses(fwd_out=fwd, batch=batch)["defender"]
+
+        fwd, anchored = losses_at(250)  # weight 1.5
+        _, plain = losses_at(1000)  # weight 0
+        obs = batch["defender"][Columns.OBS]
+        distance = (deterministic_a_drl(module, obs) - obs[:, A_BOIDS]).pow(2).sum(-1).mean()
+        expected = 1.5 * fwd["q_curr"].detach().abs().mean() * distance
+        torch.testing.assert_close(anchored - plain, expected)
+        assert expected > 0
+        critic = module.critic_parameters()
+        assert all(g is None or not g.abs().sum() for g in torch.autograd.grad(
+            anchored - plain, critic, allow_unused=True))
+    finally:
+        algo.stop()
