@@ -81,9 +81,13 @@ def learner_kind(settings: TrainingSettings, side: Side) -> str:
     return settings.defender if side == "defender" else ATTACKER_KIND
 
 
-def delayed(lr: float, delay: int) -> float | list[list[float]]:
-    """A learning rate, or an RLlib schedule that holds it at 0 for the first `delay` env steps."""
-    return [[0, 0.0], [delay, 0.0], [delay + 1, lr]] if delay else lr
+def delayed(lr: float, delay: int, ramp: int = 0) -> float | list[list[float]]:
+    """A learning rate, or an RLlib schedule (piecewise linear in env steps) that holds it at 0
+    for the first `delay` env steps and then raises it linearly to `lr` over `ramp` more."""
+    if not delay and not ramp:
+        return lr
+    held = [[0, 0.0], [delay, 0.0]] if delay else [[0, 0.0]]
+    return [*held, [delay + max(ramp, 1), lr]]
 
 
 def learner_device(setting: str, cuda_available: bool | None = None) -> str:
@@ -109,7 +113,9 @@ class LeagueSACLearner(SACTorchLearner):
         untrained critic. `theta_lr` slows the adapter, and `theta_delay_steps` holds it still
         (lr 0) until that many env steps have been sampled, so the critic learns first.
         `actor_delay_steps` holds the whole actor still the same way (a cloned prior is not
-        pulled about by a critic that has not learned yet).
+        pulled about by a critic that has not learned yet), and `actor_ramp_steps` then raises
+        its lr gradually: Adam's first steps move every weight by about one lr whatever the
+        gradient, which is enough to knock a cloned policy off its prior.
         """
         module = self._module[module_id]
         sac = self.training_settings().sac
@@ -121,7 +127,7 @@ class LeagueSACLearner(SACTorchLearner):
                  if id(p) not in theta_ids]
         groups = {
             "qf": (module.critic_parameters(), config.critic_lr),
-            "policy": (actor, delayed(config.actor_lr, sac.actor_delay_steps)),
+            "policy": (actor, delayed(config.actor_lr, sac.actor_delay_steps, sac.actor_ramp_steps)),
             "alpha": ([self.curr_log_alpha[module_id]], config.alpha_lr),
         }
         if theta:

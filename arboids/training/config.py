@@ -59,6 +59,8 @@ class SACSettings(_Section):
                                    "adapter starts learning (its lr is 0 until then).")
     actor_delay_steps: int = Field(0, ge=0, description="Env steps before the actor starts "
                                    "learning (its lr is 0 until then; the critics learn first).")
+    actor_ramp_steps: int = Field(0, ge=0, description="Env steps over which the actor's lr "
+                                  "rises linearly from 0 to actor_lr, after actor_delay_steps.")
     gamma: float = Field(0.99, gt=0, le=1, description="Discount.")
     tau: float = Field(0.005, gt=0, le=1, description="Polyak factor of the target critics.")
     batch_size: int = Field(4096, ge=1, description="Transitions per gradient update.")

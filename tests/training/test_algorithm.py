@@ -215,7 +215,10 @@ def test_actor_delay_and_policy_warmup_do_what_they_say(ray_local):
 
     assert delayed(3e-4, 0) == 3e-4
     assert delayed(3e-4, 500) == [[0, 0.0], [500, 0.0], [501, 3e-4]]
-    cfg = tiny(sac={**TINY["sac"], "actor_delay_steps": 300, "warmup_actions": "policy"})
+    assert delayed(3e-4, 500, ramp=1000) == [[0, 0.0], [500, 0.0], [1500, 3e-4]]
+    assert delayed(3e-4, 0, ramp=1000) == [[0, 0.0], [1000, 3e-4]]
+    cfg = tiny(sac={**TINY["sac"], "actor_delay_steps": 300, "actor_ramp_steps": 2000,
+                    "warmup_actions": "policy"})
     algo = engine(cfg)
     try:
         module = algo.learner_module()
@@ -227,5 +230,7 @@ def test_actor_delay_and_policy_warmup_do_what_they_say(ray_local):
         while algo.env_steps < 600:
             algo.train()
         assert changed(actor, weights(module.pi))
+        optimizers = dict(algo.learner_group._learner.get_optimizers_for_module("defender"))
+        assert 0 < optimizers["policy"].param_groups[0]["lr"] < cfg.sac.actor_lr / 2  # on the ramp
     finally:
         algo.stop()
