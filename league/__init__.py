@@ -1,1 +1,1 @@
-"""The league: phases, opponent pool, ensembles, ratings, storage and service."""
+"""The league: phases, opponent pool, ensembles, ratings, storage and the service layer."""

@@ -1,4 +1,4 @@
-"""`arboids league ...`: the league from the command line (the same service as the HTTP API).
+"""`arboids league ...`: the league from the command line (the same services as the HTTP API).
 
 Every command takes `--root` (default `$ARBOIDS_LEAGUE_ROOT` or ./leagues) and `--league`
 (may be left out when the root holds one league). Long commands show a progress bar and,
@@ -20,10 +20,10 @@ from typing import Annotated
 import typer
 from pydantic import ValidationError
 
-from . import service
 from .config import MAX_ENV_STEPS, MAX_EPISODES, ConfigError, load_league_config
-from .errors import describe
+from .errors import LeagueError, describe
 from .lock import LeagueLocked
+from .services import Progress, ensembles, evaluations, jobs, leagues, matrix, pool, ratings
 
 app = typer.Typer(help="Adversarial league: pool, cross-play matrix, ratings, ensembles.",
                   no_args_is_help=True)
@@ -50,7 +50,7 @@ def _friendly(command):
     def run(*args, **kwargs):
         try:
             return command(*args, **kwargs)
-        except (service.LeagueError, ValidationError, ConfigError, OSError) as error:
+        except (LeagueError, ValidationError, ConfigError, OSError) as error:
             typer.secho(f"error: {describe(error)}", err=True, fg=typer.colors.RED)
             raise typer.Exit(EXIT_BUSY if isinstance(error, LeagueLocked) else EXIT_REFUSED) \
                 from None
@@ -59,7 +59,7 @@ def _friendly(command):
 
 
 @contextmanager
-def _bar(report: service.Progress, label: str) -> Iterator[service.Progress]:
+def _bar(report: Progress, label: str) -> Iterator[Progress]:
     """A progress reporter that draws a terminal bar and forwards to the job's row."""
     from tqdm import tqdm
 
@@ -83,7 +83,7 @@ def _rate(value: float) -> str:
 @_friendly
 def init(config: Annotated[Path, typer.Argument(help="League YAML config.")]) -> None:
     """Create a league (directory, database, scripted pool) from CONFIG without training."""
-    league = service.create_league(load_league_config(config))
+    league = leagues.create_league(load_league_config(config))
     typer.echo(f"league {league.name!r} ready in {league.directory}")
 
 
@@ -95,7 +95,7 @@ def start(config: Annotated[Path, typer.Argument(help="League YAML config.")],
 
     Starting a league that exists with the same config resumes it.
     """
-    _run_league(service.create_league(load_league_config(config)), job)
+    _run_league(leagues.create_league(load_league_config(config)), job)
 
 
 @app.command()
@@ -103,11 +103,11 @@ def start(config: Annotated[Path, typer.Argument(help="League YAML config.")],
 def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
            job: JobOption = None) -> None:
     """Continue a league from its last snapshot (a killed job loses no completed work)."""
-    _run_league(service.open_league(root, league), job)
+    _run_league(leagues.open_league(root, league), job)
 
 
-def _run_league(handle: service.LeagueHandle, job: str | None) -> None:
-    with service.writing(handle, job) as report:
+def _run_league(handle: leagues.LeagueHandle, job: str | None) -> None:
+    with jobs.writing(handle, job) as report:
         # Imported once the lock is held: a second writer is refused at once, before RLlib loads.
         from .phases import run_league
 
@@ -116,20 +116,20 @@ def _run_league(handle: service.LeagueHandle, job: str | None) -> None:
     from .curves import plot_progress
 
     typer.echo(f"league {handle.name!r}: every phase completed\n")
-    _print_ratings(ratings_public(service.ratings(handle), service.nash(handle)))
+    _print_ratings(ratings_public(ratings.ratings(handle), ratings.nash(handle)))
     matrix_plot = handle.directory / "matrix.png"
-    _plot_matrix(service.matrix(handle), matrix_plot)
+    _plot_matrix(matrix.matrix(handle), matrix_plot)
     typer.echo(f"\ncross-play matrix plot: {matrix_plot}")
     typer.echo(f"training curves over phases: {plot_progress(handle, handle.directory / 'phases.png')}")
 
 
-@app.command()
+@app.command("status")
 @_friendly
-def status(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+def show_status(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
            as_json: JsonOption = False) -> None:
     """Phases, pool size, matrix coverage and recent jobs."""
-    handle = service.open_league(root, league)
-    current = service.status(handle)
+    handle = leagues.open_league(root, league)
+    current = leagues.status(handle)
     if as_json:
         from .api.schemas import league_public
         typer.echo(league_public(current).model_dump_json(indent=2))
@@ -141,18 +141,18 @@ def status(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
     typer.echo(f"  pool: {current.members['defender']} defenders, "
                f"{current.members['attacker']} attackers; matrix "
                f"{current.cells_played}/{current.cells_total} cells played")
-    for job in current.jobs[:5]:
+    for job in jobs.list_jobs(handle)[:5]:
         typer.echo(f"  job {job.id} {job.kind:8s} {job.status:9s} {job.progress:4.0%} "
                    f"{job.message}")
 
 
-@app.command()
+@app.command("pool")
 @_friendly
-def pool(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+def list_pool(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
          side: Annotated[str | None, typer.Option(help="defender or attacker.")] = None,
          as_json: JsonOption = False) -> None:
     """The frozen pool: scripted members, snapshots and imports."""
-    members = service.pool(service.open_league(root, league), side)
+    members = pool.pool(leagues.open_league(root, league), side)
     if as_json:
         from .api.schemas import MemberPublic
         typer.echo(json.dumps([MemberPublic.model_validate(m).model_dump(mode="json")
@@ -165,16 +165,16 @@ def pool(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
                    f"{m.env_steps:>10,} steps")
 
 
-@app.command()
+@app.command("ratings")
 @_friendly
-def ratings(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+def show_ratings(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             nash: Annotated[bool, typer.Option(help="Add Nash averaging of the matrix.")] = False,
             as_json: JsonOption = False) -> None:
     """Leaderboards per role (OpenSkill mu, sigma; sorted by mu - 3 sigma)."""
     from .api.schemas import ratings_public
 
-    handle = service.open_league(root, league)
-    public = ratings_public(service.ratings(handle), service.nash(handle) if nash else None)
+    handle = leagues.open_league(root, league)
+    public = ratings_public(ratings.ratings(handle), ratings.nash(handle) if nash else None)
     if as_json:
         typer.echo(public.model_dump_json(indent=2))
         return
@@ -195,9 +195,9 @@ def _print_ratings(public) -> None:
             typer.echo(f"  {role}s: " + ", ".join(f"{n} {s:.0%}" for n, s in ranked))
 
 
-@app.command()
+@app.command("matrix")
 @_friendly
-def matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+def show_matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
            fill: Annotated[bool, typer.Option(
                help="Play the missing rounds first (least-played cells first), then re-rate.")]
            = False,
@@ -206,13 +206,13 @@ def matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
            plot: Annotated[Path | None, typer.Option(help="Write a heatmap PNG here.")] = None,
            as_json: JsonOption = False, job: JobOption = None) -> None:
     """The cross-play matrix: defender success rate for each defender x attacker cell."""
-    handle = service.open_league(root, league)
+    handle = leagues.open_league(root, league)
     if fill:
-        with service.writing(handle, job) as report, _bar(report, "cross-play") as progress:
-            played = service.play_matrix(handle, episodes=episodes, progress=progress)
-            service.update_ratings(handle)
+        with jobs.writing(handle, job) as report, _bar(report, "cross-play") as progress:
+            played = matrix.play_matrix(handle, episodes=episodes, progress=progress)
+            ratings.update_ratings(handle)
         typer.echo(f"played {played} rounds; ratings updated", err=True)
-    current = service.matrix(handle)
+    current = matrix.matrix(handle)
     if plot is not None:
         _plot_matrix(current, plot)
         typer.echo(f"heatmap written to {plot}", err=True)
@@ -228,7 +228,7 @@ def matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             f"{_rate(c.counts.success_rate if c else math.nan):>{width}s}" for c in cells))
 
 
-def _plot_matrix(current: service.Matrix, path: Path) -> None:
+def _plot_matrix(current: matrix.Matrix, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -263,11 +263,11 @@ def evaluate(member: Annotated[str, typer.Argument(help="Pool member name.")],
              root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
              as_json: JsonOption = False, job: JobOption = None) -> None:
     """MEMBER against the pool or an ensemble: per opponent, mixture, worst, overfitting."""
-    handle = service.open_league(root, league)
-    with service.writing(handle, job) as report:
+    handle = leagues.open_league(root, league)
+    with jobs.writing(handle, job) as report:
         with _bar(report, f"evaluate {member}") as progress:
-            result = service.evaluate(handle, member, against, progress)
-        service.update_ratings(handle)  # its matches are evaluation matches like any other
+            result = evaluations.evaluate(handle, member, against, progress)
+        ratings.update_ratings(handle)  # its matches are evaluation matches like any other
     if as_json:
         typer.echo(json.dumps(_evaluation_json(result), indent=2))
         return
@@ -289,7 +289,7 @@ def evaluate(member: Annotated[str, typer.Argument(help="Pool member name.")],
                    f"{over.apf.success_rate:.1%}, held-out {held}")
 
 
-def _evaluation_json(result: service.Evaluation) -> dict:
+def _evaluation_json(result: evaluations.Evaluation) -> dict:
     from dataclasses import asdict
 
     return {
@@ -309,8 +309,8 @@ def exploit(defender: Annotated[str, typer.Argument(help="Defender pool member t
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             as_json: JsonOption = False, job: JobOption = None) -> None:
     """Exploitability probe: train a fresh attacker against DEFENDER, compare with APF."""
-    handle = service.open_league(root, league)
-    with service.writing(handle, job) as report:
+    handle = leagues.open_league(root, league)
+    with jobs.writing(handle, job) as report:
         from .phases import run_exploit  # once the lock is held, as in _run_league
 
         result = run_exploit(handle, defender, steps, report)
@@ -328,9 +328,9 @@ def import_(source: Annotated[Path, typer.Argument(help="Snapshot directory to i
             name: Annotated[str, typer.Option(help="Pool member name for it.")],
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None) -> None:
     """Add a user's snapshot to the pool (copied into the league, checked to load)."""
-    handle = service.open_league(root, league)
-    with service.writing(handle):
-        member = service.import_snapshot(handle, source, name=name)
+    handle = leagues.open_league(root, league)
+    with jobs.writing(handle):
+        member = pool.import_snapshot(handle, source, name=name)
     typer.echo(f"imported {member.name} ({member.side}, {member.kind})")
 
 
@@ -348,8 +348,8 @@ def ensemble_create(
         try:
             weights[member] = float(weight) if weight else 1.0
         except ValueError:
-            raise service.LeagueError(f"bad weight in {item!r}: use NAME=WEIGHT") from None
-    mix = service.create_ensemble(service.open_league(root, league), name, weights)
+            raise LeagueError(f"bad weight in {item!r}: use NAME=WEIGHT") from None
+    mix = ensembles.create_ensemble(leagues.open_league(root, league), name, weights)
     typer.echo(f"ensemble {mix.name}: " + ", ".join(f"{m} {w:.3f}"
                                                     for m, w in mix.mixture().items()))
 
@@ -360,9 +360,9 @@ def ensemble_show(name: Annotated[str | None, typer.Argument(help="Ensemble (all
                   = None, root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
                   as_json: JsonOption = False) -> None:
     """An ensemble's members and normalised weights."""
-    handle = service.open_league(root, league)
-    names = [name] if name is not None else service.list_ensembles(handle)
-    mixes = {n: service.get_ensemble(handle, n).mixture() for n in names}
+    handle = leagues.open_league(root, league)
+    names = [name] if name is not None else ensembles.list_ensembles(handle)
+    mixes = {n: ensembles.get_ensemble(handle, n).mixture() for n in names}
     if as_json:
         typer.echo(json.dumps(mixes, indent=2))
         return

@@ -23,8 +23,8 @@ import io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from . import service
-from .service import LeagueHandle
+from .services import leagues, pool
+from .services.leagues import LeagueHandle
 from .storage.models import PoolMember
 
 if TYPE_CHECKING:  # torch and RLlib load only where a snapshot is evaluated
@@ -78,10 +78,10 @@ def snapshot_opponents(league: LeagueHandle, side: str) -> dict[str, PoolMember]
     which is left out while it is that scripted policy.
     """
     other = "attacker" if side == "defender" else "defender"
-    scripted = next(name for name, member_side, _ in service.SCRIPTED_MEMBERS
+    scripted = next(name for name, member_side, _ in leagues.SCRIPTED_MEMBERS
                     if member_side == other)
-    opponents = {"scripted": service.get_member(league, scripted)}
-    newest = service.pool(league, other)[-1]
+    opponents = {"scripted": pool.get_member(league, scripted)}
+    newest = pool.pool(league, other)[-1]
     if newest.name != scripted:
         opponents["frozen"] = newest
     return opponents

@@ -30,8 +30,10 @@ from typing import TYPE_CHECKING
 from arboids.policies.kinds import other_side
 from tqdm import tqdm
 
-from . import curves, service
-from .service import LeagueHandle, Progress
+from . import curves
+from .errors import LeagueError, NotFound
+from .services import Progress, ensembles, leagues, matrix, pool, ratings
+from .services.leagues import LeagueHandle
 
 if TYPE_CHECKING:
     from arboids.training.algorithm import LeagueSAC
@@ -49,7 +51,7 @@ def learner_kind(league: LeagueHandle, side: str) -> str:
 
 def opponents_of(league: LeagueHandle, side: str, names: list[str] | None = None) -> list[dict]:
     """The frozen pool a learner of `side` plays against (all members, or just `names`)."""
-    members = service.pool(league, other_side(side))
+    members = pool.pool(league, other_side(side))
     if names is not None:
         members = [m for m in members if m.name in names]
     return [{"name": m.name, "kind": m.kind,
@@ -71,7 +73,7 @@ def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict]
     settings = config.training.model_copy(update={"seed": config.training.seed + seed_offset})
     sampling = config.sampling
     mode = mode or sampling.mode
-    ensemble = service.get_ensemble(league, sampling.ensemble).mixture() if mode == "ensemble" else None
+    ensemble = ensembles.get_ensemble(league, sampling.ensemble).mixture() if mode == "ensemble" else None
     return build_algorithm(
         settings, env=config.env, side=side,
         total_steps=total_steps or config.learner_steps(side), opponents=opponents,
@@ -110,7 +112,7 @@ class Pointer:
         root = league.directory.resolve()
         path = (root / self.checkpoint).resolve()
         if not path.is_relative_to(root) or path == root:
-            raise service.LeagueError(f"{POINTER_FILE} of this league points outside it "
+            raise LeagueError(f"{POINTER_FILE} of this league points outside it "
                                       f"({self.checkpoint!r}); refusing to use it")
         return path
 
@@ -157,15 +159,15 @@ def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
     from .warm_start import start_member
 
     try:
-        service.get_member(league, name)
+        pool.get_member(league, name)
         return  # registered before a crash
-    except service.NotFound:
+    except NotFound:
         pass
     kind = learner_kind(league, side)
     # A warm-started learner's first snapshot descends from its start.
-    parent = service.latest_snapshot(league, side) or start_member(league, side)
+    parent = pool.latest_snapshot(league, side) or start_member(league, side)
     module, model = algo.learner_module(), league.config.training.model.model_dump()
-    service.register_snapshot(
+    pool.register_snapshot(
         league, name=name, side=side, kind=kind,
         write=lambda directory: save_snapshot(module, kind, model, directory,
                                               phase=phase_index, env_steps=algo.env_steps),
@@ -215,7 +217,7 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
         start = algo.env_steps - done
         every = plan.snapshot_every or plan.env_steps
         next_snapshot = (done // every + 1) * every
-        service.record_phase_progress(league, phase.index, done)
+        leagues.record_phase_progress(league, phase.index, done)
         bar = tqdm(total=plan.env_steps, initial=done, unit="step", leave=False,
                    desc=f"phase {phase.index} ({side})")
         while done < plan.env_steps:
@@ -235,7 +237,7 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
                           final=final)
                 next_snapshot += every
             if not final:  # after a mid-phase snapshot too (the final one completes the phase)
-                service.record_phase_progress(league, phase.index, done)
+                leagues.record_phase_progress(league, phase.index, done)
         bar.close()
     finally:
         algo.stop()
@@ -243,9 +245,9 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
 
 def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     """Every phase not completed yet (resuming a killed one), then the matrix and the ratings."""
-    service.sweep_orphans(league)
+    pool.sweep_orphans(league)
     total = len(league.config.phases)
-    while (phase := service.next_phase(league)) is not None:
+    while (phase := leagues.next_phase(league)) is not None:
         def phase_progress(fraction: float, message: str, index=phase.index) -> None:
             if progress is not None:
                 progress((index + fraction) / (total + 1), message)
@@ -253,8 +255,8 @@ def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
         run_phase(league, phase, phase_progress)
     if progress is not None:
         progress(total / (total + 1), "cross-play matrix")
-    service.play_matrix(league)
-    service.update_ratings(league)
+    matrix.play_matrix(league)
+    ratings.update_ratings(league)
     if progress is not None:
         progress(1.0, "done")
 
@@ -287,11 +289,11 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int,
 
     from .evaluation import CellSpec, evaluate_cells
 
-    member = service.get_member(league, defender)
+    member = pool.get_member(league, defender)
     if member.side != "defender":
-        raise service.LeagueError(f"{defender!r} is an attacker; the exploit probe needs a defender")
+        raise LeagueError(f"{defender!r} is an attacker; the exploit probe needs a defender")
     if steps < 1:
-        raise service.LeagueError(f"steps must be >= 1, got {steps}")
+        raise LeagueError(f"steps must be >= 1, got {steps}")
     algo = build_phase_algorithm(league, "attacker", opponents_of(league, "attacker", [defender]),
                                  seed_offset=7919, mode="latest", total_steps=steps)
     probe = league.directory / PROBES_DIR / f"{defender}-{steps}"

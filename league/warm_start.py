@@ -31,14 +31,15 @@ from ray.rllib.core.rl_module.rl_module import RLModule
 
 from arboids.training.algorithm import LeagueSAC, learner_kind
 
-from . import service
 from .config import InitConfig, LeagueConfig
-from .service import LeagueHandle
+from .errors import LeagueError, NotFound
+from .services import leagues, pool
+from .services.leagues import LeagueHandle
 from .storage.models import PoolMember
 
 logger = logging.getLogger(__name__)
 CRITIC_PREFIXES = ("qf", "target_qf")  # the twin critics and their targets, in a state_dict
-SCRIPTED_NAMES = {name for name, _, _ in service.SCRIPTED_MEMBERS}
+SCRIPTED_NAMES = {name for name, _, _ in leagues.SCRIPTED_MEMBERS}
 
 
 def init_member_name(config: LeagueConfig, side: str) -> str | None:
@@ -93,7 +94,7 @@ def check_sources(config: LeagueConfig) -> dict[str, Path]:
         if not InitConfig.is_member(source):
             found[side] = _checked_snapshot(config, side, Path(source).expanduser())
         elif source in SCRIPTED_NAMES:
-            raise service.LeagueError(f"init.{side}: {source!r} is scripted and has no weights "
+            raise LeagueError(f"init.{side}: {source!r} is scripted and has no weights "
                                       f"to start from")
     return found
 
@@ -101,27 +102,27 @@ def check_sources(config: LeagueConfig) -> dict[str, Path]:
 def _checked_snapshot(config: LeagueConfig, side: str, path: Path) -> Path:
     where = f"init.{side}"
     if not path.is_dir():
-        raise service.LeagueError(f"{where}: {path} is not a directory")
+        raise LeagueError(f"{where}: {path} is not a directory")
     try:
         directory = resolve_snapshot(path, side)
     except FileNotFoundError as error:
-        raise service.LeagueError(f"{where}: {error}") from None
+        raise LeagueError(f"{where}: {error}") from None
     # Every step from the named directory down to the files: a link could later lead elsewhere.
     parts = directory.relative_to(path).parts
     steps = [path.joinpath(*parts[:depth]) for depth in range(len(parts) + 1)]
-    steps += [directory / name for name in service.SNAPSHOT_FILES]
+    steps += [directory / name for name in pool.SNAPSHOT_FILES]
     links = [step for step in steps if step.is_symlink()]
     if links:
-        raise service.LeagueError(f"{where}: {links[0]} is a link; copy the files instead")
+        raise LeagueError(f"{where}: {links[0]} is a link; copy the files instead")
     try:
         meta = read_meta(directory)
         state = torch.load(directory / MODULE_FILE, weights_only=True, map_location="cpu")
     except Exception as error:  # a foreign file can fail in any way json or torch allow
-        raise service.LeagueError(f"{where}: {directory} is not a loadable snapshot: {error}") \
+        raise LeagueError(f"{where}: {directory} is not a loadable snapshot: {error}") \
             from None
     kind = learner_kind(config.training, side)
     if meta["kind"] != kind:
-        raise service.LeagueError(f"{where}: {directory} holds a {meta['kind']!r} policy; this "
+        raise LeagueError(f"{where}: {directory} holds a {meta['kind']!r} policy; this "
                                   f"league's {side} learner is {kind!r}")
     model = config.training.model.model_dump()
     learner = module_spec(kind, model, config.env.n_defenders, inference_only=False).build()
@@ -129,7 +130,7 @@ def _checked_snapshot(config: LeagueConfig, side: str, path: Path) -> Path:
     try:
         load_weights(learner, state)
     except (RuntimeError, ValueError) as error:
-        raise service.LeagueError(f"{where}: {directory} does not fit this league's "
+        raise LeagueError(f"{where}: {directory} does not fit this league's "
                                   f"training.model: {error}") from None
     differ = sorted(key for key, value in model.items()
                     if meta["model_config"].get(key, value) != value)
@@ -148,12 +149,12 @@ def register_sources(league: LeagueHandle, found: Mapping[str, Path]) -> None:
     for side, directory in found.items():
         name = init_member_name(league.config, side)
         try:
-            service.get_member(league, name)
+            pool.get_member(league, name)
             continue
-        except service.NotFound:
+        except NotFound:
             pass
-        shutil.rmtree(league.directory / service.SNAPSHOTS_DIR / name, ignore_errors=True)
-        service.import_snapshot(league, directory, name=name,
+        shutil.rmtree(league.directory / pool.SNAPSHOTS_DIR / name, ignore_errors=True)
+        pool.import_snapshot(league, directory, name=name,
                                 kind=learner_kind(league.config.training, side))
 
 
@@ -163,13 +164,13 @@ def start_member(league: LeagueHandle, side: str) -> PoolMember | None:
     if name is None:
         return None
     try:
-        member = service.get_member(league, name)
-    except service.NotFound:
-        raise service.LeagueError(f"init.{side} names {name!r}, which is not in the pool of "
+        member = pool.get_member(league, name)
+    except NotFound:
+        raise LeagueError(f"init.{side} names {name!r}, which is not in the pool of "
                                   f"league {league.name!r}; import it first") from None
     kind = learner_kind(league.config.training, side)
     if member.kind != kind:
-        raise service.LeagueError(f"init.{side}: member {name!r} is a {member.kind!r} "
+        raise LeagueError(f"init.{side}: member {name!r} is a {member.kind!r} "
                                   f"{member.side}; this league's {side} learner is {kind!r}")
     return member
 
@@ -187,7 +188,7 @@ def apply(league: LeagueHandle, algo: LeagueSAC, side: str) -> str | None:
     try:
         with_critics = load_weights(algo.learner_module(), state)
     except (RuntimeError, ValueError) as error:
-        raise service.LeagueError(f"init.{side}: member {member.name!r} does not fit this "
+        raise LeagueError(f"init.{side}: member {member.name!r} does not fit this "
                                   f"league's training.model: {error}") from None
     if not with_critics:
         logger.warning("the %s learner starts from %s, which has no critics: its critics start "

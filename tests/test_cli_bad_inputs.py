@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import pytest
 import yaml
-from arboids.league import service
 from arboids.league.config import LeagueConfig
+from arboids.league.services import leagues
 from typer.testing import CliRunner
 
 from arboids.cli import app
@@ -113,9 +113,9 @@ def workdir(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("ARBOIDS_LEAGUE_ROOT", raising=False)
     monkeypatch.delenv("ARBOIDS_DATABASE_URL", raising=False)
-    service.create_league(LeagueConfig(name="alpha", phases=PHASES))
+    leagues.create_league(LeagueConfig(name="alpha", phases=PHASES))
     yield tmp_path
-    service.close_databases()
+    leagues.close_databases()
 
 
 @pytest.mark.parametrize("args, fragment", CASES, ids=[" ".join(a) for a, _ in CASES])
@@ -127,7 +127,7 @@ def test_bad_input_is_one_clear_line_and_a_non_zero_exit(workdir, args, fragment
     assert "Traceback" not in result.output
     assert fragment in result.output, result.output
     assert PASSWORD not in result.output
-    assert service.list_leagues(workdir / "leagues") == ["alpha"]  # nothing half-made
+    assert leagues.list_leagues(workdir / "leagues") == ["alpha"]  # nothing half-made
 
 
 def test_a_short_api_token_is_refused_in_one_line(workdir):

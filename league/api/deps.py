@@ -7,8 +7,8 @@ from typing import Annotated
 from fastapi import Depends, Query, Request, Security
 from fastapi.security import HTTPBearer
 
-from .. import service
 from ..config import NAME_PATTERN
+from ..services import leagues
 from .schemas import error_responses
 from .settings import Settings
 
@@ -28,11 +28,11 @@ def get_league(
     settings: SettingsDep,
     league: Annotated[str | None, Query(pattern=NAME_PATTERN, description=(
         "League name; may be left out when the server holds exactly one league."))] = None,
-) -> service.LeagueHandle:
-    return service.open_league(settings.root, league)
+) -> leagues.LeagueHandle:
+    return leagues.open_league(settings.root, league)
 
 
-LeagueDep = Annotated[service.LeagueHandle, Depends(get_league)]
+LeagueDep = Annotated[leagues.LeagueHandle, Depends(get_league)]
 
 # What the OpenAPI document lists: a route on one league (LeagueDep), and a POST (TokenRequired).
 LEAGUE_ERRORS = error_responses(400, 404, 409, 422)

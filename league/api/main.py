@@ -9,22 +9,22 @@ from fastapi import FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from .. import service
-from ..errors import field_errors, redact, summary
+from ..errors import Conflict, LeagueError, NotFound, field_errors, redact, summary
+from ..services import leagues
 from .guard import BodyGuard
 from .routes import evaluations, jobs, matrix, pool, ratings
 from .settings import Settings, settings_from_env
 
-_STATUS = ((service.NotFound, status.HTTP_404_NOT_FOUND),
-           (service.Conflict, status.HTTP_409_CONFLICT),
-           (service.LeagueError, status.HTTP_400_BAD_REQUEST))
+_STATUS = ((NotFound, status.HTTP_404_NOT_FOUND),
+           (Conflict, status.HTTP_409_CONFLICT),
+           (LeagueError, status.HTTP_400_BAD_REQUEST))
 
 
 def create_app(settings: Settings) -> FastAPI:
     @asynccontextmanager
     async def lifespan(_app: FastAPI):
         yield
-        service.close_databases()
+        leagues.close_databases()
 
     app = FastAPI(title="ARBoids league", version="1", lifespan=lifespan,
                   description="Adversarial league of ARBoids defenders and attackers. GET "
@@ -33,8 +33,8 @@ def create_app(settings: Settings) -> FastAPI:
 
     server_root = str(settings.root.resolve())
 
-    @app.exception_handler(service.LeagueError)
-    async def league_error(_request: Request, error: service.LeagueError) -> JSONResponse:
+    @app.exception_handler(LeagueError)
+    async def league_error(_request: Request, error: LeagueError) -> JSONResponse:
         code = next(code for kind, code in _STATUS if isinstance(error, kind))
         # Messages name leagues, not folders; should one slip through, the server's root is hidden.
         detail = redact(str(error)).replace(server_root, "<root>")

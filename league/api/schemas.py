@@ -7,8 +7,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .. import service
 from ..config import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN, LeagueConfig, plain_value_problems
+from ..services import leagues, matrix, ratings
 
 Name = Annotated[str, Field(pattern=NAME_PATTERN, examples=["quick"])]
 
@@ -219,8 +219,8 @@ def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
 # --- conversions shared by the routes and the CLI's --json output ---------------------------
 
 
-def ratings_public(boards: dict[str, list], view: service.NashView | None) -> RatingsPublic:
-    """`boards` as from `service.ratings`; `view` from `service.nash` (or None)."""
+def ratings_public(boards: dict[str, list], view: ratings.NashView | None) -> RatingsPublic:
+    """`boards` as from `ratings.ratings`; `view` from `ratings.nash` (or None)."""
     rows = {role: [RatingPublic(member=m.name, role=r.role, mu=r.mu, sigma=r.sigma,
                                 ordinal=r.mu - 3 * r.sigma, updated_at=r.updated_at)
                    for r, m in pairs] for role, pairs in boards.items()}
@@ -234,7 +234,7 @@ def ratings_public(boards: dict[str, list], view: service.NashView | None) -> Ra
     return RatingsPublic(**rows, nash=nash)
 
 
-def matrix_public(current: service.Matrix) -> MatrixPublic:
+def matrix_public(current: matrix.Matrix) -> MatrixPublic:
     cells = []
     for defender in current.defenders:
         for attacker in current.attackers:
@@ -250,7 +250,7 @@ def matrix_public(current: service.Matrix) -> MatrixPublic:
                         attackers=[m.name for m in current.attackers], cells=cells)
 
 
-def league_public(current: service.LeagueStatus) -> LeaguePublic:
+def league_public(current: leagues.LeagueStatus) -> LeaguePublic:
     return LeaguePublic(name=current.name, config_hash=current.config_hash,
                         phases=[PhasePublic.model_validate(p) for p in current.phases],
                         members=current.members, cells_played=current.cells_played,

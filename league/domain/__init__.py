@@ -1,1 +1,2 @@
-"""Pure league rules: opponent sampling, ensembles, ratings. No database, no web framework."""
+"""Pure league rules: opponent sampling, ensembles, ratings, evaluation rounds. No database, no
+web framework."""

@@ -165,3 +165,14 @@ def overfitting_report(counts: Mapping[str, Any], trained_against: Iterable[str]
         trained_group, apf_group, held_group,
         trained_group.success_rate - apf_group.success_rate,
         None if held_group is None else trained_group.success_rate - held_group.success_rate)
+
+
+def split_by_age(opponent_ids: Mapping[str, int], member_id: int) -> tuple[list[str], list[str]]:
+    """(opponents older than the member, younger ones) by pool id, for `overfitting_report`.
+
+    A training snapshot met the attackers that were in the pool before it (ids are given in
+    order of arrival) and never the ones added after it: those are its held-out attackers.
+    """
+    older = [name for name, index in opponent_ids.items() if index < member_id]
+    younger = [name for name, index in opponent_ids.items() if index > member_id]
+    return older, younger

@@ -13,7 +13,7 @@ low agility, few at high) instead of letting it inflate one side's numbers.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -163,3 +163,30 @@ def nash_averaging(success_matrix: Any, defender_ids: Sequence[MemberId],
         defender_scores=dict(zip(d_ids, (matrix @ y).tolist())),
         attacker_scores=dict(zip(a_ids, (1.0 - x @ matrix).tolist())),
     )
+
+
+def complete_subset(defenders: Sequence[MemberId], attackers: Sequence[MemberId],
+                    played: Callable[[MemberId, MemberId], bool],
+                    ) -> tuple[list[MemberId], list[MemberId], list[MemberId]]:
+    """The largest-first subgame whose cells are all `played`, for `nash_averaging`.
+
+    Drops, one at a time, the member with the most unplayed cells (defenders first on a tie)
+    until the rest of the matrix is complete. Returns (defenders, attackers, dropped in order);
+    when one side empties, the other side's members are dropped too.
+    """
+    kept = {"defender": list(defenders), "attacker": list(attackers)}
+    dropped: list[MemberId] = []
+    while kept["defender"] and kept["attacker"]:
+        gaps = {("defender", d): sum(not played(d, a) for a in kept["attacker"])
+                for d in kept["defender"]}
+        gaps |= {("attacker", a): sum(not played(d, a) for d in kept["defender"])
+                 for a in kept["attacker"]}
+        (role, worst), missing = max(gaps.items(), key=lambda item: item[1])
+        if missing == 0:
+            break
+        kept[role].remove(worst)
+        dropped.append(worst)
+    if not kept["defender"] or not kept["attacker"]:
+        dropped += kept["defender"] + kept["attacker"]
+        return [], [], dropped
+    return kept["defender"], kept["attacker"], dropped

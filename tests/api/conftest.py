@@ -6,9 +6,9 @@ import subprocess
 import sys
 
 import pytest
-from arboids.league import service
 from arboids.league.api import Settings, create_app
 from arboids.league.config import LeagueConfig
+from arboids.league.services import jobs, leagues
 from fastapi.testclient import TestClient
 
 TOKEN = "test-token-0123456789abcdef"
@@ -23,8 +23,8 @@ def root(tmp_path):
 def league(root):
     config = LeagueConfig(name="alpha", root=root, phases=[{"side": "defender", "env_steps": 10}],
                           evaluation={"episodes_per_cell": 4, "batch": 4})
-    yield service.create_league(config)
-    service.close_databases()
+    yield leagues.create_league(config)
+    leagues.close_databases()
 
 
 @pytest.fixture
@@ -55,7 +55,7 @@ def idle_jobs(monkeypatch):
                                   **options))
         return started[-1]
 
-    monkeypatch.setattr(service.subprocess, "Popen", popen)
+    monkeypatch.setattr(jobs.subprocess, "Popen", popen)
     yield started
     for process in started:
         process.kill()

@@ -10,9 +10,10 @@ import time
 
 import pytest
 import yaml
-from arboids.league import service
 from arboids.league.api import Settings, create_app
 from arboids.league.api.guard import MAX_BODY_BYTES, BodyGuard
+from arboids.league.services import jobs, leagues
+from arboids.league.storage import repository
 
 PASSWORD = "s3cret-pw"
 START = '{"kind": "start", "config": {"name": "beta", "phases": [{"side": "defender", "env_steps": 10}]%s}}'
@@ -90,8 +91,8 @@ def test_hostile_job_bodies_are_refused_without_a_5xx(client, auth, league, root
     answer = _safe(response)
     assert response.status_code in (400, 409, 422), answer
     assert PASSWORD not in response.text
-    assert idle_jobs == [] and service.status(league).jobs == []
-    assert service.list_leagues(root) == ["alpha"] and not (root / "beta").exists()
+    assert idle_jobs == [] and jobs.list_jobs(league) == []
+    assert leagues.list_leagues(root) == ["alpha"] and not (root / "beta").exists()
 
 
 @pytest.mark.parametrize("body", HOSTILE_EVALUATIONS)
@@ -154,9 +155,9 @@ def broken_leagues(root, league):
 def test_no_open_get_shows_a_password_or_the_server_root(client, root, league, broken_leagues):
     # A job that failed on an error quoting a database URL and a server path.
     with league.sessions.begin() as session:
-        job = service.repository.create_job(session=session, league_id=league.league_id,
+        job = repository.create_job(session=session, league_id=league.league_id,
                                             kind="matrix")
-    with pytest.raises(RuntimeError), service.running_job(league, job.id):
+    with pytest.raises(RuntimeError), jobs.running_job(league, job.id):
         raise RuntimeError(f"cannot reach postgresql://u:{PASSWORD}@h/db for "
                            f"{root.resolve() / 'alpha' / 'league.db'}")
     answers = {path: client.get(path) for path in [

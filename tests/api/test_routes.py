@@ -7,7 +7,7 @@ import signal
 import time
 
 import pytest
-from arboids.league import service
+from arboids.league.services import jobs, leagues
 
 QUICK_CONFIG = {"name": "beta", "phases": [{"side": "defender", "env_steps": 10}]}
 
@@ -72,7 +72,7 @@ def test_an_exploit_probe_needs_a_defender(client, auth, league):
     response = client.post("/jobs", json={"kind": "exploit", "defender": "apf", "steps": 10},
                            headers=auth)
     assert response.status_code == 400 and "not a defender" in response.json()["detail"]
-    assert service.status(league).jobs == []
+    assert jobs.list_jobs(league) == []
 
 
 def test_evaluating_an_unknown_member_is_a_404_before_any_job(client, auth, league):
@@ -81,13 +81,13 @@ def test_evaluating_an_unknown_member_is_a_404_before_any_job(client, auth, leag
     response = client.post("/evaluations", json={"member": "boids", "against": "no-such-mix"},
                            headers=auth)
     assert response.status_code == 404 and "no-such-mix" in response.json()["detail"]
-    assert service.status(league).jobs == []
+    assert jobs.list_jobs(league) == []
 
 
 def test_a_killed_job_is_reported_failed(client, auth, league):
     job = client.post("/jobs", json={"kind": "matrix"}, headers=auth).json()
     assert job["status"] == "queued" and job["league"] == "alpha"
-    os.kill(service.get_job(league, job["id"]).pid, signal.SIGKILL)
+    os.kill(jobs.get_job(league, job["id"]).pid, signal.SIGKILL)
     deadline = time.monotonic() + 30
     while (state := client.get(f"/jobs/{job['id']}").json())["status"] in ("queued", "running"):
         assert time.monotonic() < deadline, state
@@ -124,8 +124,8 @@ def test_start_creates_the_league_and_launches_its_job(client, auth, root):
     response = client.post("/jobs", json={"kind": "start", "config": QUICK_CONFIG}, headers=auth)
     assert response.status_code == 202, response.json()
     job = response.json()
-    beta = service.open_league(root, "beta")
-    os.killpg(service.get_job(beta, job["id"]).pid, signal.SIGKILL)  # no training in this test
+    beta = leagues.open_league(root, "beta")
+    os.killpg(jobs.get_job(beta, job["id"]).pid, signal.SIGKILL)  # no training in this test
     assert (job["league"], job["kind"]) == ("beta", "resume")
     assert client.get("/leagues").json() == ["alpha", "beta"]
     assert (root / "beta" / "league.yaml").is_file()

@@ -6,8 +6,8 @@ import json
 
 import pytest
 import yaml
-from arboids.league import service
 from arboids.league.cli import app
+from arboids.league.services import leagues
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -22,7 +22,7 @@ def root(tmp_path):
     result = runner.invoke(app, ["init", str(path)])
     assert result.exit_code == 0, result.output
     yield tmp_path / "leagues"
-    service.close_databases()
+    leagues.close_databases()
 
 
 def _run(root, *args):

@@ -13,9 +13,9 @@ import time
 
 import pytest
 import yaml
-from arboids.league import service
 from arboids.league.cli import EXIT_BUSY, app
 from arboids.league.lock import HANDOVER_ENV, LOCK_FILE, LeagueLocked, hand_over, league_lock
+from arboids.league.services import leagues
 from typer.testing import CliRunner
 
 # Waits for `go` to appear, then tries the lock once; holds it for `hold_s` seconds.
@@ -134,7 +134,7 @@ def root(tmp_path):
                                       "phases": [{"side": "defender", "env_steps": 10}]}))
     assert CliRunner().invoke(app, ["init", str(config)]).exit_code == 0
     yield tmp_path / "leagues"
-    service.close_databases()
+    leagues.close_databases()
 
 
 @pytest.mark.parametrize("command", [
@@ -164,11 +164,11 @@ def test_a_league_is_not_created_while_another_process_writes_it(root):
     assert holder.stdout.readline().strip() == "held"
     try:
         with pytest.raises(LeagueLocked):
-            service.create_league(service.open_league(root, "alpha").config)
+            leagues.create_league(leagues.open_league(root, "alpha").config)
     finally:
         holder.kill()
         holder.wait()
-    service.create_league(service.open_league(root, "alpha").config)  # free once it is gone
+    leagues.create_league(leagues.open_league(root, "alpha").config)  # free once it is gone
 
 
 def test_a_killed_holder_not_yet_reaped_does_not_block(tmp_path):

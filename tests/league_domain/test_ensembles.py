@@ -82,3 +82,10 @@ def test_overfitting_report_rejects_bad_groups():
         overfitting_report(results, ["att-1"], held_out=["att-9"])
     with pytest.raises(ValueError, match="APF"):
         overfitting_report({"att-1": counts(1)}, ["att-1"])
+
+
+def test_opponents_older_than_a_snapshot_were_met_and_younger_ones_are_held_out():
+    from arboids.league.domain.ensembles import split_by_age
+
+    ids = {"apf": 2, "attacker-p1": 4, "attacker-p3": 7}
+    assert split_by_age(ids, member_id=5) == (["apf", "attacker-p1"], ["attacker-p3"])

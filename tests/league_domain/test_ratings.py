@@ -110,3 +110,18 @@ def test_least_played_first():
     assert order == [("d2", "a1"), ("d2", "a2"), ("d1", "a2"), ("d1", "a1")]
     with pytest.raises(ValueError, match="repeat"):
         least_played_first([], ["d1", "d1"], ["a1"])
+
+
+def test_the_nash_subset_drops_the_member_with_most_unplayed_cells_first():
+    from arboids.league.domain.ratings import complete_subset
+
+    played = {("d1", "a1"), ("d1", "a2"), ("d2", "a1"), ("d2", "a2"), ("d3", "a1")}
+    defenders, attackers, dropped = complete_subset(
+        ["d1", "d2", "d3"], ["a1", "a2"], lambda d, a: (d, a) in played)
+    assert (defenders, attackers, dropped) == (["d1", "d2"], ["a1", "a2"], ["d3"])
+
+
+def test_the_nash_subset_is_empty_when_no_cell_is_played():
+    from arboids.league.domain.ratings import complete_subset
+
+    assert complete_subset(["d"], ["a"], lambda d, a: False) == ([], [], ["d", "a"])

@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 import torch
 from arboids.envs import EnvConfig, core
-from arboids.league import curves, phases, service
+from arboids.league import curves, phases
+from arboids.league.errors import LeagueError, NotFound
+from arboids.league.services import leagues, pool
 from arboids.policies.snapshot import controller_for, load_module
 from tiny_league import tiny_config
 
@@ -26,36 +28,36 @@ def digest(directory: Path) -> dict[str, str]:
 def two_phase_league(ray_local, tmp_path_factory):
     """Defender phase, then attacker phase; the state between them is kept for the tests."""
     root = tmp_path_factory.mktemp("leagues")
-    league = service.create_league(tiny_config(root, "alt", [
+    league = leagues.create_league(tiny_config(root, "alt", [
         {"side": "defender", "env_steps": 1000}, {"side": "attacker", "env_steps": 1000}]))
-    first = service.next_phase(league)
+    first = leagues.next_phase(league)
     phases.run_phase(league, first)
-    after_defender = {m.name: digest(league.path_of(m)) for m in service.pool(league) if m.path}
+    after_defender = {m.name: digest(league.path_of(m)) for m in pool.pool(league) if m.path}
     pointer = phases.Pointer.read(league, "defender")
-    phases.run_phase(league, service.next_phase(league))
+    phases.run_phase(league, leagues.next_phase(league))
     return league, after_defender, pointer
 
 
 def test_phases_alternate_and_snapshot_each_side(two_phase_league):
     league, _, _ = two_phase_league
-    members = {m.name: m for m in service.pool(league)}
+    members = {m.name: m for m in pool.pool(league)}
     assert {"boids", "apf", "defender-p0-1000", "attacker-p1-1000"} <= set(members)
     assert members["defender-p0-1000"].side == "defender" and members["defender-p0-1000"].phase == 0
     assert members["attacker-p1-1000"].kind == "attacker_sac" and members["attacker-p1-1000"].phase == 1
-    assert service.next_phase(league) is None
-    assert [p.status for p in service.status(league).phases] == ["completed", "completed"]
+    assert leagues.next_phase(league) is None
+    assert [p.status for p in leagues.status(league).phases] == ["completed", "completed"]
 
 
 def test_only_the_training_side_changes(two_phase_league):
     league, after_defender, pointer = two_phase_league
     # The frozen defender's files and its learner checkpoint are untouched by the attacker phase.
     for name, files in after_defender.items():
-        assert digest(league.path_of(service.get_member(league, name))) == files
+        assert digest(league.path_of(pool.get_member(league, name))) == files
     assert phases.Pointer.read(league, "defender") == pointer
     # The attacker learned: its weights moved away from a fresh module's initialisation.
     from arboids.policies.kinds import module_spec
 
-    trained = torch.load(league.path_of(service.get_member(league, "attacker-p1-1000")) / "module.pt",
+    trained = torch.load(league.path_of(pool.get_member(league, "attacker-p1-1000")) / "module.pt",
                          weights_only=True)
     torch.manual_seed(0)
     fresh = module_spec("attacker_sac", {"hidden": 16}, 2).build().state_dict()
@@ -65,7 +67,7 @@ def test_only_the_training_side_changes(two_phase_league):
 
 def test_snapshot_reloads_to_identical_actions(two_phase_league):
     league, _, _ = two_phase_league
-    member = service.get_member(league, "defender-p0-1000")
+    member = pool.get_member(league, "defender-p0-1000")
     cfg = EnvConfig(n_defenders=2)
     _, obs = core.reset(cfg, np.random.default_rng(3), 16)
     first = controller_for(member.kind, league.path_of(member))(obs.defender)
@@ -88,10 +90,10 @@ def test_every_snapshot_is_evaluated_on_fixed_seeds(two_phase_league, tmp_path):
     for row in rows:
         assert int(row["episodes"]) == 16 == sum(int(row[name]) for name in curves.OUTCOMES)
         # The same seeds again, with the snapshot reloaded from its files: the same numbers.
-        member = service.get_member(league, row["member"])
+        member = pool.get_member(league, row["member"])
         module = load_module(league.path_of(member), member.side)
         again = curves.evaluate_learner(league, module, member.side,
-                                        service.get_member(league, row["opponent"]))
+                                        pool.get_member(league, row["opponent"]))
         assert again.success_rate == float(row["defender_success"])
         assert [getattr(again, name) for name in curves.OUTCOMES] == \
             [int(row[name]) for name in curves.OUTCOMES]
@@ -114,9 +116,10 @@ KILLED_JOB = textwrap.dedent("""
     import sys, ray
     sys.path.insert(0, {here!r})
     from tiny_league import tiny_config
-    from arboids.league import phases, service
+    from arboids.league import phases
+    from arboids.league.services import leagues
     ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
-    league = service.create_league(tiny_config({root!r}, "crash", {phases!r}))
+    league = leagues.create_league(tiny_config({root!r}, "crash", {phases!r}))
     phases.run_league(league)
 """)
 
@@ -134,26 +137,26 @@ def test_kill_during_a_phase_then_resume_loses_nothing(ray_local, tmp_path):
             time.sleep(1)
             if league is None and (tmp_path / "crash" / "league.yaml").is_file():
                 try:
-                    league = service.open_league(tmp_path, "crash")
-                except service.NotFound:  # the config is written before the league's rows
+                    league = leagues.open_league(tmp_path, "crash")
+                except NotFound:  # the config is written before the league's rows
                     continue
-            if league is not None and any(m.name == "defender-p0-1000" for m in service.pool(league)):
+            if league is not None and any(m.name == "defender-p0-1000" for m in pool.pool(league)):
                 break
         assert job.poll() is None, "the job ended before it could be killed"
     finally:
         os.killpg(job.pid, signal.SIGKILL)  # the job and everything it started
         job.wait()
-    before = {m.name: (m.id, digest(league.path_of(m))) for m in service.pool(league) if m.path}
+    before = {m.name: (m.id, digest(league.path_of(m))) for m in pool.pool(league) if m.path}
     assert "defender-p0-1000" in before and "defender-p0-3000" not in before
 
-    phases.run_league(service.open_league(tmp_path, "crash"))
+    phases.run_league(leagues.open_league(tmp_path, "crash"))
 
-    league = service.open_league(tmp_path, "crash")
-    after = {m.name: m for m in service.pool(league)}
+    league = leagues.open_league(tmp_path, "crash")
+    after = {m.name: m for m in pool.pool(league)}
     for name, (row_id, files) in before.items():
         assert after[name].id == row_id and digest(league.path_of(after[name])) == files
     assert {"defender-p0-2000", "defender-p0-3000", "attacker-p1-1000"} <= set(after)
-    assert all(p.status == "completed" for p in service.status(league).phases)
+    assert all(p.status == "completed" for p in leagues.status(league).phases)
     assert not [p for p in (tmp_path / "crash" / "snapshots").iterdir() if p.name.startswith(".")]
     # Every snapshot evaluated once against each of its opponents, whatever the kill interrupted.
     evaluated = [(r["member"], r["opponent"])
@@ -180,30 +183,30 @@ def test_a_moved_or_copied_league_resumes_from_its_own_files(ray_local, tmp_path
 
     plan = [{"side": "defender", "env_steps": 400}, {"side": "attacker", "env_steps": 400},
             {"side": "defender", "env_steps": 400}]
-    league = service.create_league(tiny_config(tmp_path / "here", "roam", plan))
-    phases.run_phase(league, service.next_phase(league))
+    league = leagues.create_league(tiny_config(tmp_path / "here", "roam", plan))
+    phases.run_phase(league, leagues.next_phase(league))
     pointer = phases.Pointer.read(league, "defender")
     assert not Path(pointer.checkpoint).is_absolute()
     original_checkpoint = pointer.checkpoint_path(league)
 
     shutil.copytree(tmp_path / "here", tmp_path / "copy")
-    copy = service.open_league(tmp_path / "copy", "roam")
+    copy = leagues.open_league(tmp_path / "copy", "roam")
     phases.run_league(copy)
     assert original_checkpoint.is_dir()  # the copy neither read nor deleted the original's files
     assert phases.Pointer.read(copy, "defender").checkpoint_path(copy).is_relative_to(tmp_path / "copy")
 
     shutil.move(tmp_path / "here", tmp_path / "moved")
-    moved = service.open_league(tmp_path / "moved", "roam")
+    moved = leagues.open_league(tmp_path / "moved", "roam")
     phases.run_league(moved)
     for done in (copy, moved):
-        assert all(p.status == "completed" for p in service.status(done).phases)
-        assert "defender-p2-400" in {m.name for m in service.pool(done)}
+        assert all(p.status == "completed" for p in leagues.status(done).phases)
+        assert "defender-p2-400" in {m.name for m in pool.pool(done)}
 
 
 def test_a_pointer_outside_the_league_is_refused(ray_local, tmp_path):
-    league = service.create_league(tiny_config(tmp_path, "fenced", [{"side": "defender", "env_steps": 10}]))
+    league = leagues.create_league(tiny_config(tmp_path, "fenced", [{"side": "defender", "env_steps": 10}]))
     for outside in ("../elsewhere", str(tmp_path), "/etc"):
-        with pytest.raises(service.LeagueError, match="outside"):
+        with pytest.raises(LeagueError, match="outside"):
             phases.Pointer(outside, 0, 0, "x", {}).checkpoint_path(league)
 
 
@@ -213,7 +216,7 @@ def test_the_curriculum_runs_across_a_learners_phases(ray_local, tmp_path):
     config = tiny_config(tmp_path, "school", plan).model_copy(deep=True)
     training = config.training.model_copy(update={"curriculum": config.training.curriculum.model_copy(
         update={"enabled": True})})
-    league = service.create_league(config.model_copy(update={"training": training}))
+    league = leagues.create_league(config.model_copy(update={"training": training}))
     assert league.config.learner_steps("defender") == 2000
     algo = phases.build_phase_algorithm(league, "defender", phases.opponents_of(league, "defender"),
                                         seed_offset=0)
@@ -227,17 +230,17 @@ def test_the_curriculum_runs_across_a_learners_phases(ray_local, tmp_path):
 
 def test_progress_is_recorded_when_every_iteration_ends_in_a_snapshot(ray_local, tmp_path, monkeypatch):
     # The tiny league's iteration is 200 env steps (8 episodes x 25 steps), as is snapshot_every.
-    league = service.create_league(tiny_config(tmp_path, "steady", [
+    league = leagues.create_league(tiny_config(tmp_path, "steady", [
         {"side": "defender", "env_steps": 600, "snapshot_every": 200}]))
     recorded = []
-    real = service.record_phase_progress
+    real = leagues.record_phase_progress
 
     def record(league_, index, env_steps):
         recorded.append(env_steps)
         return real(league_, index, env_steps)
 
-    monkeypatch.setattr(service, "record_phase_progress", record)
-    phases.run_phase(league, service.next_phase(league))
-    assert {"defender-p0-200", "defender-p0-400", "defender-p0-600"} <= {m.name for m in service.pool(league)}
+    monkeypatch.setattr(leagues, "record_phase_progress", record)
+    phases.run_phase(league, leagues.next_phase(league))
+    assert {"defender-p0-200", "defender-p0-400", "defender-p0-600"} <= {m.name for m in pool.pool(league)}
     assert recorded[1:] == [200, 400]  # after each mid-phase snapshot; the last one completes it
-    assert service.status(league).phases[0].status == "completed"
+    assert leagues.status(league).phases[0].status == "completed"

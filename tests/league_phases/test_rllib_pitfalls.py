@@ -9,7 +9,8 @@
 
 import pytest
 import torch
-from arboids.league import phases, service
+from arboids.league import phases
+from arboids.league.services import leagues, pool
 from arboids.policies.kinds import module_spec
 from arboids.policies.snapshot import save_snapshot
 from tiny_league import tiny_config
@@ -17,15 +18,15 @@ from tiny_league import tiny_config
 
 @pytest.fixture
 def league(ray_local, tmp_path):
-    league = service.create_league(tiny_config(tmp_path, "traps", [{"side": "defender", "env_steps": 2000}]))
+    league = leagues.create_league(tiny_config(tmp_path, "traps", [{"side": "defender", "env_steps": 2000}]))
     attacker = module_spec("attacker_sac", {"hidden": 16}, 2).build()
-    service.register_snapshot(league, name="imported-attacker", side="attacker", kind="attacker_sac",
+    pool.register_snapshot(league, name="imported-attacker", side="attacker", kind="attacker_sac",
                               write=lambda d: save_snapshot(attacker, "attacker_sac", {"hidden": 16}, d))
     return league
 
 
 def test_env_runners_play_a_new_member_with_its_snapshot_weights_from_the_first_episode(league):
-    member = service.get_member(league, "imported-attacker")
+    member = pool.get_member(league, "imported-attacker")
     on_disk = torch.load(league.path_of(member) / "module.pt", weights_only=True)
     algo = phases.build_phase_algorithm(league, "defender",
                                         phases.opponents_of(league, "defender", ["imported-attacker"]),
@@ -43,13 +44,13 @@ def test_env_runners_play_a_new_member_with_its_snapshot_weights_from_the_first_
 
 
 def test_a_snapshot_does_not_follow_the_learner_after_it_is_taken(league):
-    phase = service.next_phase(league)
+    phase = leagues.next_phase(league)
     algo = phases.build_phase_algorithm(league, "defender", phases.opponents_of(league, "defender"),
                                         seed_offset=0)
     try:
         algo.train()
         name = phases._snapshot(league, algo, "defender", phase.index, 1000, {}, final=False)
-        path = league.path_of(service.get_member(league, name)) / "module.pt"
+        path = league.path_of(pool.get_member(league, name)) / "module.pt"
         taken = torch.load(path, weights_only=True)
         algo.train()  # the learner moves on
         now = algo.learner_module().state_dict()

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 import torch
 from arboids.envs import EnvConfig, core
-from arboids.league import curves, phases, service, warm_start
+from arboids.league import curves, phases, warm_start
 from arboids.league.api.schemas import LeagueCreate
+from arboids.league.errors import LeagueError
+from arboids.league.services import leagues, pool
 from arboids.policies.kinds import module_spec
 from arboids.policies.snapshot import ModuleController, controller_for, save_snapshot
 from pydantic import ValidationError
@@ -61,8 +63,8 @@ def observations() -> np.ndarray:
 def test_a_warm_started_learner_starts_from_its_source(ray_local, tmp_path, sources):
     config = tiny_config(tmp_path, "warm", [{"side": "defender", "env_steps": 400}],
                          init={"defender": str(sources["run"]), "attacker": str(sources["attacker"])})
-    league = service.create_league(config)
-    members = {m.name: m for m in service.pool(league)}
+    league = leagues.create_league(config)
+    members = {m.name: m for m in pool.pool(league)}
     assert members["defender-init"].kind == "arboids"
     assert members["attacker-init"].kind == "attacker_sac"
     for name, source in (("defender-init", sources["defender"]), ("attacker-init", sources["attacker"])):
@@ -96,10 +98,10 @@ def test_a_warm_started_learner_starts_from_its_source(ray_local, tmp_path, sour
 def test_a_member_start_without_critics_keeps_fresh_critics(ray_local, tmp_path, sources, caplog):
     config = tiny_config(tmp_path, "member", [{"side": "defender", "env_steps": 400}],
                          init={"defender": "imported"})
-    league = service.create_league(config)  # the member may come after creation
-    with pytest.raises(service.LeagueError, match="'imported', which is not in the pool"):
+    league = leagues.create_league(config)  # the member may come after creation
+    with pytest.raises(LeagueError, match="'imported', which is not in the pool"):
         warm_start.start_member(league, "defender")
-    service.import_snapshot(league, sources["actor_only"], name="imported")
+    pool.import_snapshot(league, sources["actor_only"], name="imported")
     with caplog.at_level(logging.WARNING):
         algo, _ = phases.start_learner(league, "defender", 0)
     try:
@@ -111,19 +113,19 @@ def test_a_member_start_without_critics_keeps_fresh_critics(ray_local, tmp_path,
         source = torch.load(sources["defender"] / "module.pt", weights_only=True)
         critic = next(key for key in source if key.startswith("qf"))
         assert not torch.equal(algo.learner_module().state_dict()[critic], source[critic])
-        assert "defender-init" not in {m.name for m in service.pool(league)}  # no second copy
+        assert "defender-init" not in {m.name for m in pool.pool(league)}  # no second copy
     finally:
         algo.stop()
 
 
 def test_a_resumed_learner_does_not_take_the_start_again(ray_local, tmp_path, sources):
     plan = [{"side": "defender", "env_steps": 400}, {"side": "defender", "env_steps": 400}]
-    league = service.create_league(tiny_config(tmp_path, "again", plan,
+    league = leagues.create_league(tiny_config(tmp_path, "again", plan,
                                                init={"defender": str(sources["defender"]),
                                                      "attacker": str(sources["attacker"])}))
-    phases.run_phase(league, service.next_phase(league))
-    first = service.get_member(league, "defender-p0-400")
-    assert first.parent_id == service.get_member(league, "defender-init").id
+    phases.run_phase(league, leagues.next_phase(league))
+    first = pool.get_member(league, "defender-p0-400")
+    assert first.parent_id == pool.get_member(league, "defender-init").id
     algo, pointer = phases.start_learner(league, "defender", 1)
     try:
         assert pointer is not None
@@ -167,8 +169,8 @@ def test_a_bad_start_is_refused_at_creation(tmp_path, sources):
     for number, (init, training, message) in enumerate(refused(tmp_path, sources)):
         config = tiny_config(tmp_path, f"bad{number}", [{"side": "defender", "env_steps": 10}],
                              init=init, training={**TRAINING, **training})
-        with pytest.raises(service.LeagueError, match=message):
-            service.create_league(config)
+        with pytest.raises(LeagueError, match=message):
+            leagues.create_league(config)
         assert not (tmp_path / f"bad{number}").exists()  # nothing of the league is left
 
 

@@ -12,7 +12,7 @@ import uuid
 
 import psycopg
 import pytest
-from arboids.league import service
+from arboids.league.services import leagues
 from psycopg import sql
 
 ADMIN_URL = os.environ.get("ARBOIDS_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")
@@ -32,7 +32,7 @@ def pg_database():
     try:
         yield name
     finally:
-        service.close_databases()
+        leagues.close_databases()
         admin.execute(sql.SQL("DROP DATABASE IF EXISTS {} WITH (FORCE)").format(
             sql.Identifier(name)))
         admin.close()
@@ -55,4 +55,4 @@ def database_url(request, tmp_path) -> str:
         yield f"sqlite:///{tmp_path / 'league.db'}"
     else:
         yield _pg_schema_url(request.getfixturevalue("pg_database"))
-    service.close_databases()
+    leagues.close_databases()

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import pytest
-from arboids.league import service
 from arboids.league.config import LeagueConfig
+from arboids.league.errors import Conflict, LeagueError
+from arboids.league.services import leagues
+from arboids.league.storage import repository
 
 
 @pytest.fixture
@@ -17,41 +19,41 @@ def test_a_creation_that_fails_in_the_database_leaves_nothing(config, monkeypatc
     def fail(**_):
         raise RuntimeError("the database refused the phases")
 
-    monkeypatch.setattr(service.repository, "ensure_phases", fail)
+    monkeypatch.setattr(repository, "ensure_phases", fail)
     with pytest.raises(RuntimeError, match="refused the phases"):
-        service.create_league(config)
+        leagues.create_league(config)
     assert not config.directory.exists()
-    assert service.list_leagues(config.root) == []
+    assert leagues.list_leagues(config.root) == []
     monkeypatch.undo()
-    league = service.create_league(config)  # no rows were left behind to conflict with
-    assert [p.target_steps for p in service.status(league).phases] == [100]
+    league = leagues.create_league(config)  # no rows were left behind to conflict with
+    assert [p.target_steps for p in leagues.status(league).phases] == [100]
 
 
 def test_a_creation_that_cannot_write_its_config_leaves_no_listed_league(config, monkeypatch):
     def fail(*_):
         raise OSError("disk full")
 
-    monkeypatch.setattr(service, "atomic_write_text", fail)
+    monkeypatch.setattr(leagues, "atomic_write_text", fail)
     with pytest.raises(OSError, match="disk full"):
-        service.create_league(config)
-    assert not config.directory.exists() and service.list_leagues(config.root) == []
+        leagues.create_league(config)
+    assert not config.directory.exists() and leagues.list_leagues(config.root) == []
     monkeypatch.undo()
-    service.create_league(config)  # PostgreSQL kept the rows committed before: taken up again
-    assert service.list_leagues(config.root) == ["alpha"]
+    leagues.create_league(config)  # PostgreSQL kept the rows committed before: taken up again
+    assert leagues.list_leagues(config.root) == ["alpha"]
 
 
 def test_ensemble_sampling_cannot_create_a_league(config):
     ensemble = config.model_copy(update={"sampling": config.sampling.model_copy(
         update={"mode": "ensemble", "ensemble": "mix"})})
-    with pytest.raises(service.LeagueError, match="sampling.mode=ensemble"):
-        service.create_league(ensemble)
+    with pytest.raises(LeagueError, match="sampling.mode=ensemble"):
+        leagues.create_league(ensemble)
     assert not config.directory.exists()
 
 
 def test_reopening_a_league_keeps_its_directory_when_refused(config):
-    service.create_league(config)
+    leagues.create_league(config)
     changed = config.model_copy(update={"phases": [config.phases[0].model_copy(
         update={"env_steps": 200})]})
-    with pytest.raises(service.Conflict, match="another config"):
-        service.create_league(changed)
-    assert service.list_leagues(config.root) == ["alpha"]
+    with pytest.raises(Conflict, match="another config"):
+        leagues.create_league(changed)
+    assert leagues.list_leagues(config.root) == ["alpha"]

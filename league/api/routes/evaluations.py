@@ -1,6 +1,6 @@
 from fastapi import APIRouter, status
 
-from ... import service
+from ...services import ensembles, jobs, leagues, pool
 from ..deps import POST_ERRORS, SettingsDep, TokenRequired
 from ..schemas import EvaluationCreate, JobPublic, job_public
 
@@ -11,9 +11,9 @@ router = APIRouter(tags=["evaluations"])
              dependencies=[TokenRequired], responses=POST_ERRORS)
 def create_evaluation(body: EvaluationCreate, settings: SettingsDep) -> JobPublic:
     """Evaluate a member against the pool or an ensemble, as a background job."""
-    league = service.open_league(settings.root, body.league)
-    service.get_member(league, body.member)  # refuse an unknown member now, not in the job
+    league = leagues.open_league(settings.root, body.league)
+    pool.get_member(league, body.member)  # refuse an unknown member now, not in the job
     if body.against != "pool":
-        service.get_ensemble(league, body.against)
-    job = service.submit_job(league, "evaluate", [body.member, "--against", body.against])
+        ensembles.get_ensemble(league, body.against)
+    job = jobs.submit_job(league, "evaluate", [body.member, "--against", body.against])
     return job_public(league.name, job)

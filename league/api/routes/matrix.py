@@ -1,6 +1,6 @@
 from fastapi import APIRouter
 
-from ... import service
+from ...services import matrix
 from ..deps import LEAGUE_ERRORS, LeagueDep
 from ..schemas import MatrixPublic, matrix_public
 
@@ -10,4 +10,4 @@ router = APIRouter(tags=["matrix"])
 @router.get("/matrix", response_model=MatrixPublic, responses=LEAGUE_ERRORS)
 def get_matrix(league: LeagueDep) -> MatrixPublic:
     """Cross-play cells played so far (defender success rate and outcome counts)."""
-    return matrix_public(service.matrix(league))
+    return matrix_public(matrix.matrix(league))

@@ -2,8 +2,8 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Path
 
-from ... import service
 from ...config import NAME_PATTERN
+from ...services import leagues, pool
 from ..deps import LEAGUE_ERRORS, LeagueDep, SettingsDep
 from ..schemas import LeaguePublic, MemberPublic, error_responses, league_public
 
@@ -12,7 +12,7 @@ router = APIRouter(tags=["pool"])
 
 @router.get("/leagues", response_model=list[str])
 def list_leagues(settings: SettingsDep) -> list[str]:
-    return service.list_leagues(settings.root)
+    return leagues.list_leagues(settings.root)
 
 
 @router.get("/leagues/{name}", response_model=LeaguePublic,
@@ -20,10 +20,10 @@ def list_leagues(settings: SettingsDep) -> list[str]:
 def league_status(name: Annotated[str, Path(pattern=NAME_PATTERN)],
                   settings: SettingsDep) -> LeaguePublic:
     """Phases, pool size per side and matrix coverage of one league."""
-    return league_public(service.status(service.open_league(settings.root, name)))
+    return league_public(leagues.status(leagues.open_league(settings.root, name)))
 
 
 @router.get("/pool", response_model=list[MemberPublic], responses=LEAGUE_ERRORS)
 def list_pool(league: LeagueDep,
               side: Literal["defender", "attacker"] | None = None) -> list[MemberPublic]:
-    return [MemberPublic.model_validate(m) for m in service.pool(league, side)]
+    return [MemberPublic.model_validate(m) for m in pool.pool(league, side)]
