@@ -1,10 +1,12 @@
 """`arboids league ...`: the league from the command line (the same services as the HTTP API).
 
 Every command takes `--root` (default `$ARBOIDS_LEAGUE_ROOT` or ./leagues) and `--league`
-(may be left out when the root holds one league). Long commands show a progress bar and,
-when launched by the API (`--job ID`), write their progress into that job's row. Commands that
-write a league (start, resume, matrix --fill, evaluate, exploit, import) hold its lock: while
-another process writes it they exit with code 3. Any other refusal or bad input exits with 2.
+(may be left out when the root holds one league). The long commands (start, resume,
+matrix --fill, evaluate, exploit) are league jobs (`services.jobs`): each is a row with the same
+parameters the API takes, run here with a progress bar, or with `--detach` by a worker in the
+background (on the Ray cluster when RAY_ADDRESS is set). `jobs` lists them, `cancel` stops one.
+Commands that write a league hold its lock: while another process writes it they exit with
+code 3. Any other refusal or bad input exits with 2.
 """
 
 from __future__ import annotations
@@ -12,7 +14,9 @@ from __future__ import annotations
 import functools
 import json
 import math
-from collections.abc import Iterator
+import os
+import sys
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
@@ -20,8 +24,9 @@ from typing import Annotated
 import typer
 from pydantic import ValidationError
 
-from .config import MAX_ENV_STEPS, MAX_EPISODES, ConfigError, load_league_config
-from .errors import LeagueError, describe
+from .config import ConfigError, load_league_config
+from .domain.jobs import Evaluate, Exploit, FillMatrix, JobParams, RunPhases
+from .errors import LeagueError, describe, field_errors
 from .lock import LeagueLocked
 from .services import Progress, ensembles, evaluations, jobs, leagues, matrix, pool, ratings
 
@@ -35,12 +40,14 @@ RootOption = Annotated[Path, typer.Option(
     "--root", envvar="ARBOIDS_LEAGUE_ROOT", help="Folder holding one directory per league.")]
 LeagueOption = Annotated[str | None, typer.Option(
     "--league", "-l", envvar="ARBOIDS_LEAGUE", help="League name (optional if only one).")]
-JobOption = Annotated[str | None, typer.Option(
-    "--job", hidden=True, help="Report progress into this job (set by the API).")]
+DetachOption = Annotated[bool, typer.Option(
+    "--detach", help="Queue the job and let a worker run it in the background (on the Ray "
+    "cluster when RAY_ADDRESS is set); print its id.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")]
 DEFAULT_ROOT = Path("leagues")
 EXIT_REFUSED = 2  # a bad input or a refusal: the message says which
 EXIT_BUSY = 3  # another process is writing the league: try again later
+EXIT_CANCELLED = 4  # the worker's job was cancelled
 
 
 def _friendly(command):
@@ -59,8 +66,8 @@ def _friendly(command):
 
 
 @contextmanager
-def _bar(report: Progress, label: str) -> Iterator[Progress]:
-    """A progress reporter that draws a terminal bar and forwards to the job's row."""
+def _bar(label: str) -> Iterator[Progress]:
+    """A progress reporter that draws a terminal bar."""
     from tqdm import tqdm
 
     with tqdm(total=100, desc=label, bar_format="{l_bar}{bar}| {postfix}") as bar:
@@ -68,11 +75,37 @@ def _bar(report: Progress, label: str) -> Iterator[Progress]:
         def progress(fraction: float, message: str) -> None:
             bar.n = round(100 * fraction)
             bar.set_postfix_str(message)
-            report(fraction, message)
 
         yield progress
         bar.n = 100
         bar.refresh()
+
+
+def _params(model: Callable[..., JobParams], **values) -> JobParams:
+    """A job's parameters, checked by the schema the API uses too; errors name the option."""
+    try:
+        return model(**values)
+    except ValidationError as error:
+        problems = [f"{_flag(problem['loc'][0])}: {problem['msg']}"
+                    for problem in field_errors(error.errors(include_url=False))]
+        raise LeagueError("; ".join(problems)) from None
+
+
+def _flag(field: str) -> str:
+    return f"--{field}" if field in ("episodes", "steps", "against") else field.upper()
+
+
+def _job(handle: leagues.LeagueHandle, params: JobParams, detach: bool, label: str):
+    """Run a job here with a progress bar and return its result; with `detach`, submit it to a
+    worker instead, print its id and return None."""
+    if detach:
+        job = jobs.submit_job(handle, params)
+        typer.echo(f"job {job.id} ({job.kind}) queued for a {job.runner} worker; follow it with "
+                   f"`arboids league jobs {job.id}`")
+        return None
+    job = jobs.create_job(handle, params)
+    with _bar(label) as progress:
+        return jobs.run_job(handle, job.id, progress)
 
 
 def _rate(value: float) -> str:
@@ -90,28 +123,26 @@ def init(config: Annotated[Path, typer.Argument(help="League YAML config.")]) ->
 @app.command()
 @_friendly
 def start(config: Annotated[Path, typer.Argument(help="League YAML config.")],
-          job: JobOption = None) -> None:
+          detach: DetachOption = False) -> None:
     """Create the league from CONFIG and run its phases, then the matrix and the ratings.
 
     Starting a league that exists with the same config resumes it.
     """
-    _run_league(leagues.create_league(load_league_config(config)), job)
+    _run_league(leagues.create_league(load_league_config(config)), detach)
 
 
 @app.command()
 @_friendly
 def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
-           job: JobOption = None) -> None:
+           detach: DetachOption = False) -> None:
     """Continue a league from its last snapshot (a killed job loses no completed work)."""
-    _run_league(leagues.open_league(root, league), job)
+    _run_league(leagues.open_league(root, league), detach)
 
 
-def _run_league(handle: leagues.LeagueHandle, job: str | None) -> None:
-    with jobs.writing(handle, job) as report:
-        # Imported once the lock is held: a second writer is refused at once, before RLlib loads.
-        from .phases import run_league
-
-        run_league(handle, report)
+def _run_league(handle: leagues.LeagueHandle, detach: bool) -> None:
+    _job(handle, _params(RunPhases), detach, "league")
+    if detach:
+        return
     from .api.schemas import ratings_public
     from .curves import plot_progress
 
@@ -202,15 +233,16 @@ def show_matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
                help="Play the missing rounds first (least-played cells first), then re-rate.")]
            = False,
            episodes: Annotated[int | None, typer.Option(
-               min=1, max=MAX_EPISODES, help="Episodes per cell to reach with --fill.")] = None,
+               help="Episodes per cell to reach with --fill.")] = None,
            plot: Annotated[Path | None, typer.Option(help="Write a heatmap PNG here.")] = None,
-           as_json: JsonOption = False, job: JobOption = None) -> None:
+           as_json: JsonOption = False, detach: DetachOption = False) -> None:
     """The cross-play matrix: defender success rate for each defender x attacker cell."""
+    params = _params(FillMatrix, episodes=episodes)  # checked with or without --fill
     handle = leagues.open_league(root, league)
     if fill:
-        with jobs.writing(handle, job) as report, _bar(report, "cross-play") as progress:
-            played = matrix.play_matrix(handle, episodes=episodes, progress=progress)
-            ratings.update_ratings(handle)
+        played = _job(handle, params, detach, "cross-play")
+        if detach:
+            return
         typer.echo(f"played {played} rounds; ratings updated", err=True)
     current = matrix.matrix(handle)
     if plot is not None:
@@ -261,13 +293,13 @@ def evaluate(member: Annotated[str, typer.Argument(help="Pool member name.")],
              against: Annotated[str, typer.Option(
                  help='"pool" or an ensemble name.')] = "pool",
              root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
-             as_json: JsonOption = False, job: JobOption = None) -> None:
+             as_json: JsonOption = False, detach: DetachOption = False) -> None:
     """MEMBER against the pool or an ensemble: per opponent, mixture, worst, overfitting."""
     handle = leagues.open_league(root, league)
-    with jobs.writing(handle, job) as report:
-        with _bar(report, f"evaluate {member}") as progress:
-            result = evaluations.evaluate(handle, member, against, progress)
-        ratings.update_ratings(handle)  # its matches are evaluation matches like any other
+    result = _job(handle, _params(Evaluate, member=member, against=against), detach,
+                  f"evaluate {member}")
+    if detach:
+        return
     if as_json:
         typer.echo(json.dumps(_evaluation_json(result), indent=2))
         return
@@ -304,16 +336,15 @@ def _evaluation_json(result: evaluations.Evaluation) -> dict:
 @app.command()
 @_friendly
 def exploit(defender: Annotated[str, typer.Argument(help="Defender pool member to probe.")],
-            steps: Annotated[int, typer.Option(min=1, max=MAX_ENV_STEPS,
-                                               help="Env steps to train the probe.")],
+            steps: Annotated[int, typer.Option(help="Env steps to train the probe.")],
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
-            as_json: JsonOption = False, job: JobOption = None) -> None:
+            as_json: JsonOption = False, detach: DetachOption = False) -> None:
     """Exploitability probe: train a fresh attacker against DEFENDER, compare with APF."""
     handle = leagues.open_league(root, league)
-    with jobs.writing(handle, job) as report:
-        from .phases import run_exploit  # once the lock is held, as in _run_league
-
-        result = run_exploit(handle, defender, steps, report)
+    result = _job(handle, _params(Exploit, defender=defender, steps=steps), detach,
+                  f"exploit {defender}")
+    if detach:
+        return
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2))
         return
@@ -332,6 +363,76 @@ def import_(source: Annotated[Path, typer.Argument(help="Snapshot directory to i
     with jobs.writing(handle):
         member = pool.import_snapshot(handle, source, name=name)
     typer.echo(f"imported {member.name} ({member.side}, {member.kind})")
+
+
+@app.command("jobs")
+@_friendly
+def show_jobs(job_id: Annotated[str | None, typer.Argument(help="One job (all if left out).")]
+              = None, root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+              as_json: JsonOption = False) -> None:
+    """The league's jobs, newest first, or one job with the tail of its log."""
+    from .api.schemas import job_public
+
+    if job_id is not None:
+        handle, job = jobs.find_job(root, job_id)
+        rows = [job]
+    else:
+        handle = leagues.open_league(root, league)
+        rows = jobs.list_jobs(handle)
+    public = [job_public(handle.name, job) for job in rows]
+    if as_json:
+        typer.echo(json.dumps([job.model_dump(mode="json") for job in public], indent=2))
+        return
+    for job in public:
+        typer.echo(f"{job.id} {job.kind:8s} {job.runner:5s} {job.status:9s} {job.progress:4.0%} "
+                   f"{job.message}")
+    if job_id is not None and public[0].log_tail:
+        typer.echo(public[0].log_tail)
+
+
+@app.command()
+@_friendly
+def cancel(job_id: Annotated[str, typer.Argument(help="The job to cancel.")],
+           root: RootOption = DEFAULT_ROOT) -> None:
+    """Cancel a queued or running job; the league resumes from its last snapshot."""
+    handle, _ = jobs.find_job(root, job_id)
+    job = jobs.cancel_job(handle, job_id)
+    typer.echo(f"job {job.id}: {job.status}")
+
+
+@app.command()
+@_friendly
+def worker(job_id: Annotated[str, typer.Argument(help="The queued job to run.")],
+           root: RootOption = DEFAULT_ROOT, league: LeagueOption = None) -> None:
+    """Run a queued job from its row (what the API and --detach start, here or on Ray)."""
+    handle = leagues.open_league(root, league) if league else jobs.find_job(root, job_id)[0]
+    _log_to(jobs.log_path(handle, job_id))
+    shown = -1
+
+    def print_progress(fraction: float, message: str) -> None:
+        nonlocal shown
+        if round(100 * fraction) != shown:
+            shown = round(100 * fraction)
+            print(f"{fraction:4.0%} {message}", flush=True)
+
+    try:
+        jobs.run_job(handle, job_id, print_progress)
+    except jobs.JobCancelled:
+        print("cancelled", flush=True)
+        raise typer.Exit(EXIT_CANCELLED) from None
+    print("done", flush=True)
+
+
+def _log_to(path: Path) -> None:
+    """Send this process's output to the job's log, wherever the worker runs (the league
+    directory is shared by every node)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.dup2(descriptor, 1)
+    os.dup2(descriptor, 2)
+    os.close(descriptor)
 
 
 @ensemble_app.command("create")
@@ -370,5 +471,5 @@ def ensemble_show(name: Annotated[str | None, typer.Argument(help="Ensemble (all
         typer.echo(f"{ensemble_name}: " + ", ".join(f"{m} {w:.3f}" for m, w in mixture.items()))
 
 
-if __name__ == "__main__":  # `python -m arboids.league.cli`: how the API launches jobs
+if __name__ == "__main__":  # `python -m arboids.league.cli worker ID`: how jobs are started
     app()

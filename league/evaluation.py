@@ -133,7 +133,7 @@ def evaluate_cells(cells: Sequence[CellSpec], episodes: int, seed: int, env_cfg:
     if not cells:
         return []
     if not ray.is_initialized():
-        ray.init()  # RAY_ADDRESS if set, else a local instance
+        ray.init(include_dashboard=False)  # RAY_ADDRESS if set, else a local instance
     index = {_play_cell.remote(c, episodes, seed, env_cfg, batch): i for i, c in enumerate(cells)}
     results: list[CellResult | None] = [None] * len(cells)
     pending = list(index)

@@ -4,16 +4,19 @@ Whatever changes a league's files or rows beyond a single request holds `league_
 it, running its phases, filling its matrix, evaluating, probing, importing. A second writer is
 refused at once with `LeagueLocked`, which names the holder.
 
-The file `writer.lock` holds one record, `<pid> <host>`, and is emptied on release. A record
-whose process is gone is stale and is taken over: on this host that is a pid no longer alive (or a zombie).
-A record written on another host is never judged from here (its pid means nothing here); if
-that process is gone, delete the file. Every read-modify-write of the record happens under
-`flock` on the file, so two processes that find the same stale record cannot both take it.
+The file `writer.lock` holds one record, `<pid> <host>` or `<pid> <host> <job id>` when the
+writer is a league job, and is emptied on release. A record whose process is gone is stale and
+is taken over: on this host that is a pid no longer alive (or a zombie). A record written on
+another host is never judged from here (its pid means nothing here); the job service frees the
+record of a job it finds ended (`release_job`), and otherwise, if that process is gone, delete
+the file. Every read-modify-write of the record happens under `flock` on the file, so two
+processes that find the same stale record cannot both take it.
 
-The API hands a job's lock to the job: it takes the lock, starts the job's process with
-`HANDOVER_ENV` set to its own pid, and names the job's pid in the record (`hand_over`). The
-job's own `league_lock` takes over a record naming the process that handed it over, so the
-league is never unlocked between the request and the job.
+A job's lock is taken when the job is queued, so the league is never unlocked between the
+request and the job: the process queueing it names the job in its record (`hand_over`), then,
+once the worker's process is known on this host, that process. The worker's own
+`league_lock(directory, job=...)` takes over a record naming its job, wherever it runs. Only one
+worker can be running a job (the job service claims the row first), so only one takes it over.
 """
 
 from __future__ import annotations
@@ -31,7 +34,6 @@ from typing import TextIO
 from .errors import Conflict
 
 LOCK_FILE = "writer.lock"
-HANDOVER_ENV = "ARBOIDS_LEAGUE_LOCK_FROM"
 
 
 class LeagueLocked(Conflict):
@@ -42,10 +44,14 @@ class LeagueLocked(Conflict):
 class Holder:
     pid: int
     host: str
+    job: str | None = None  # the league job this process writes for
 
     @classmethod
-    def this_process(cls) -> Holder:
-        return cls(os.getpid(), socket.gethostname())
+    def this_process(cls, job: str | None = None) -> Holder:
+        return cls(os.getpid(), socket.gethostname(), job)
+
+    def is_process(self, other: Holder) -> bool:
+        return (self.pid, self.host) == (other.pid, other.host)
 
     def is_alive(self) -> bool:
         if self.host != socket.gethostname():
@@ -59,7 +65,7 @@ class Holder:
         return not _is_zombie(self.pid)
 
     def __str__(self) -> str:
-        return f"pid {self.pid} on {self.host}"
+        return f"pid {self.pid} on {self.host}" + (f" (job {self.job})" if self.job else "")
 
 
 def _is_zombie(pid: int) -> bool:
@@ -78,56 +84,70 @@ _held_guard = threading.Lock()
 
 
 @contextmanager
-def league_lock(directory: Path) -> Iterator[None]:
-    """Hold the writer lock of the league in `directory` (which must exist) for the block."""
+def league_lock(directory: Path, job: str | None = None) -> Iterator[None]:
+    """Hold the writer lock of the league in `directory` (which must exist) for the block;
+    `job`: the league job this process runs, which may take over the lock handed to it."""
     directory = Path(directory).resolve()
-    _acquire(directory)
+    _acquire(directory, job)
     try:
         yield
     finally:
-        _release(directory)
+        _release(directory, job)
 
 
-def hand_over(directory: Path, pid: int) -> None:
-    """Name process `pid` of this host as the holder of a lock this process holds."""
+def hand_over(directory: Path, job: str, pid: int | None = None) -> None:
+    """Hand a lock to `job`: name it in the record this process holds (and stop holding it
+    here), or, with `pid`, name the job's worker process on this host in a record naming the
+    job. Does nothing once the record names anyone else (the worker took it, or ended)."""
     directory = Path(directory).resolve()
+    me = Holder.this_process()
     with _held_guard, _record(directory) as record:
-        if _read(record) == Holder.this_process():
-            _write(record, Holder(pid, socket.gethostname()))
+        holder = _read(record)
+        if holder is not None and holder.is_process(me) and holder.job in (None, job):
+            _write(record, Holder(me.pid if pid is None else pid, me.host, job))
         _held.discard(directory)
 
 
-def _acquire(directory: Path) -> None:
-    me = Holder.this_process()
+def release_job(directory: Path, job: str) -> None:
+    """Free a record naming `job`, which the job service knows has ended (its worker may have
+    died on another host, or before it could take the lock)."""
+    directory = Path(directory).resolve()
+    if not directory.is_dir():
+        return
+    with _record(directory) as record:
+        holder = _read(record)
+        if holder is not None and holder.job == job:
+            _write(record, None)
+
+
+def _acquire(directory: Path, job: str | None) -> None:
+    me = Holder.this_process(job)
     with _held_guard:
         if directory in _held:
             raise LeagueLocked(f"league {directory.name!r} is being written by another request "
                                f"of this process ({me}); try again when it is done")
         with _record(directory) as record:
             holder = _read(record)
-            if holder not in (None, me) and holder.is_alive():
-                if not _handed_to_me(holder):
-                    raise LeagueLocked(
-                        f"league {directory.name!r} is being written by {holder} (a league run, "
-                        f"matrix fill, evaluation, probe or import); try again when it is done, "
-                        f"or, if that process is gone, delete {LOCK_FILE} in the league directory")
-                os.environ.pop(HANDOVER_ENV)  # a hand-over is taken once, and not passed on
+            # Free, or this process's own plain record, or the record handed to our job: ours.
+            # A record naming another job is that job's, even when this process queued it.
+            ours = holder is None or (holder.job is None and holder.is_process(me)) or (
+                job is not None and holder.job == job)
+            if not ours and holder.is_alive():
+                raise LeagueLocked(
+                    f"league {directory.name!r} is being written by {holder} (a league job, "
+                    f"or an import); try again when it is done, or, if that process is gone, "
+                    f"delete {LOCK_FILE} in the league directory")
             _write(record, me)
         _held.add(directory)
 
 
-def _handed_to_me(holder: Holder) -> bool:
-    return (os.environ.get(HANDOVER_ENV) == str(holder.pid)
-            and holder.host == socket.gethostname())
-
-
-def _release(directory: Path) -> None:
+def _release(directory: Path, job: str | None) -> None:
     with _held_guard:
         _held.discard(directory)
         if not directory.is_dir():
             return  # a creation that failed removed the directory, lock file and all
         with _record(directory) as record:
-            if _read(record) == Holder.this_process():
+            if _read(record) == Holder.this_process(job):  # not a record handed over meanwhile
                 _write(record, None)
 
 
@@ -142,15 +162,16 @@ def _record(directory: Path) -> Iterator[TextIO]:
 
 def _read(record: TextIO) -> Holder | None:
     record.seek(0)
-    pid, _, host = record.read().strip().partition(" ")
+    pid, host, job = (record.read().split() + [None, None, None])[:3]
     # Empty is free; anything unreadable is a record cut short by a crash, also free.
-    return Holder(int(pid), host) if pid.isdigit() and host else None
+    return Holder(int(pid), host, job) if pid and pid.isdigit() and host else None
 
 
 def _write(record: TextIO, holder: Holder | None) -> None:
     record.seek(0)
     record.truncate()
     if holder is not None:
-        record.write(f"{holder.pid} {holder.host}\n")
+        record.write(" ".join(str(part) for part in (holder.pid, holder.host, holder.job)
+                              if part is not None) + "\n")
     record.flush()
     os.fsync(record.fileno())

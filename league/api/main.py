@@ -28,7 +28,7 @@ def create_app(settings: Settings) -> FastAPI:
 
     app = FastAPI(title="ARBoids league", version="1", lifespan=lifespan,
                   description="Adversarial league of ARBoids defenders and attackers. GET "
-                  "requests are open; every POST needs `Authorization: Bearer <token>`.")
+                  "requests are open; every POST and DELETE needs `Authorization: Bearer <token>`.")
     app.state.settings = settings
 
     server_root = str(settings.root.resolve())

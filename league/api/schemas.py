@@ -7,10 +7,9 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN, LeagueConfig, plain_value_problems
+from ..config import LeagueConfig, plain_value_problems
+from ..domain.jobs import Evaluate, Exploit, FillMatrix, JobParams, Name, RunPhases, read_params
 from ..services import leagues, matrix, ratings
-
-Name = Annotated[str, Field(pattern=NAME_PATTERN, examples=["quick"])]
 
 
 class _Request(BaseModel):
@@ -100,10 +99,16 @@ class JobPublic(BaseModel):
     id: str
     league: str
     kind: str
-    status: str
+    params: dict[str, Any] = Field(description="The job's parameters (besides its kind).")
+    runner: Literal["local", "ray"] = Field(
+        description="Where its worker runs: a process of the server's host, or a Ray job.")
+    status: Literal["queued", "running", "succeeded", "failed", "cancelled"]
     progress: float = Field(description="Fraction done, 0 to 1.")
-    message: str
+    message: str = Field(description="What it is doing, or why it ended.")
+    log_tail: str = Field(description="The last lines of its log (server paths as <root>).")
     created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
     updated_at: datetime
 
 
@@ -136,47 +141,48 @@ class LeagueCreate(LeagueConfig):
 
 
 class StartJob(_Request):
-    """Create a league from `config` and run its phases."""
+    """Create a league from `config` and run its phases (a `resume` job)."""
 
     kind: Literal["start"]
     config: LeagueCreate
 
 
-class ResumeJob(_Request):
-    """Run what is left of an existing league's phases."""
+# The other jobs are the shared job parameters (`domain.jobs`) and the league they run on.
 
+
+class _OnLeague(_Request):
+    league: Name | None = Field(None, description=(
+        "League name; may be left out when the server holds exactly one league."))
+
+
+class ResumeJob(RunPhases, _OnLeague):
     kind: Literal["resume"]
     league: Name
 
 
-class MatrixJob(_Request):
-    """Fill the cross-play matrix (least-played cells first), then re-rate."""
-
+class MatrixJob(FillMatrix, _OnLeague):
     kind: Literal["matrix"]
-    league: Name | None = None
-    episodes: int | None = Field(None, gt=0, le=MAX_EPISODES, strict=True,
-                                 description="Episodes per cell to reach.")
 
 
-class ExploitJob(_Request):
-    """Exploitability probe: train a fresh attacker against one frozen defender."""
+class EvaluateJob(Evaluate, _OnLeague):
+    kind: Literal["evaluate"]
 
+
+class ExploitJob(Exploit, _OnLeague):
     kind: Literal["exploit"]
-    league: Name | None = None
-    defender: Name
-    steps: int = Field(gt=0, le=MAX_ENV_STEPS, strict=True,
-                       description="Env steps to train the probe attacker.")
 
 
-JobCreate = Annotated[StartJob | ResumeJob | MatrixJob | ExploitJob, Field(discriminator="kind")]
+JobCreate = Annotated[StartJob | ResumeJob | MatrixJob | EvaluateJob | ExploitJob,
+                      Field(discriminator="kind")]
 
 
-class EvaluationCreate(_Request):
+class EvaluationCreate(Evaluate, _OnLeague):
     """Evaluate one member against the pool or a named ensemble (runs as a job)."""
 
-    league: Name | None = None
-    member: Name
-    against: Name = Field("pool", description='"pool" or an ensemble name.')
+
+def job_params(body: _OnLeague) -> JobParams:
+    """The job parameters a request carries (all of it but the league)."""
+    return read_params(body.kind, body.model_dump(exclude={"kind", "league"}))
 
 
 # --- error answers, as the OpenAPI document lists them -----------------------------------------
@@ -258,6 +264,8 @@ def league_public(current: leagues.LeagueStatus) -> LeaguePublic:
 
 
 def job_public(league_name: str, job) -> JobPublic:
-    return JobPublic(id=job.id, league=league_name, kind=job.kind, status=job.status,
-                     progress=job.progress, message=job.message, created_at=job.created_at,
+    return JobPublic(id=job.id, league=league_name, kind=job.kind, params=job.params,
+                     runner=job.runner, status=job.status, progress=job.progress,
+                     message=job.message, log_tail=job.log_tail, created_at=job.created_at,
+                     started_at=job.started_at, finished_at=job.finished_at,
                      updated_at=job.updated_at)

@@ -23,7 +23,7 @@ class Settings(BaseModel):
 
     root: Path = Field(description="Folder holding one directory per league.")
     token: SecretStr = Field(min_length=MIN_TOKEN_LENGTH,
-                             description="Bearer token required by every POST.")
+                             description="Bearer token required by every POST and DELETE.")
 
 
 def load_token(root: Path) -> tuple[str, Path | None]:

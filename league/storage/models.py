@@ -10,6 +10,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 
 from sqlalchemy import (
+    JSON,
     CheckConstraint,
     DateTime,
     Float,
@@ -22,9 +23,12 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
+from ..domain.jobs import RUNNERS
+from ..domain.jobs import STATUSES as JOB_STATUSES
+
 SIDES = ("defender", "attacker")
 PHASE_STATUSES = ("pending", "running", "completed")
-JOB_STATUSES = ("queued", "running", "succeeded", "failed")
+LOG_TAIL_CHARS = 4000
 OUTCOME_COLUMNS = ("capture", "breach", "collision", "timeout", "passed")
 
 
@@ -171,17 +175,25 @@ class EnsembleMember(Base):
 
 
 class Job(Base):
-    """A long-running operation (training run, evaluation) and its progress."""
+    """A long-running operation on a league (`domain.jobs`): what it does, where its worker runs,
+    how far it got."""
 
     __tablename__ = "jobs"
-    __table_args__ = (_one_of("status", JOB_STATUSES),)
+    __table_args__ = (_one_of("status", JOB_STATUSES), _one_of("runner", RUNNERS))
 
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     league_id: Mapped[int] = mapped_column(ForeignKey("leagues.id", ondelete="CASCADE"), index=True)
     kind: Mapped[str] = mapped_column(String(16))
+    params: Mapped[dict] = mapped_column(JSON, default=dict)  # `domain.jobs.stored_params`
+    runner: Mapped[str] = mapped_column(String(8), default="local")
     status: Mapped[str] = mapped_column(String(16), default="queued")
     progress: Mapped[float] = mapped_column(Float, default=0.0)  # 0..1
     message: Mapped[str] = mapped_column(String(1000), default="")
+    log_tail: Mapped[str] = mapped_column(String(LOG_TAIL_CHARS), default="")
+    # The worker's process (local runner: judged alive from `host`; ray runner: informative).
     pid: Mapped[int | None] = mapped_column(Integer)
+    host: Mapped[str | None] = mapped_column(String(255))
     created_at: Mapped[datetime] = mapped_column(Timestamp(), default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(Timestamp())
+    finished_at: Mapped[datetime | None] = mapped_column(Timestamp())
     updated_at: Mapped[datetime] = mapped_column(Timestamp(), default=utcnow, onupdate=utcnow)

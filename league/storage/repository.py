@@ -11,11 +11,13 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from arboids.envs.rollout import OutcomeCounts
-from sqlalchemy import delete, func, select
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from ..domain.jobs import FINAL
 from .models import (
+    LOG_TAIL_CHARS,
     OUTCOME_COLUMNS,
     Ensemble,
     EnsembleMember,
@@ -218,8 +220,10 @@ def list_ensembles(*, session: Session, league_id: int) -> list[Ensemble]:
 # --- jobs --------------------------------------------------------------------------------
 
 
-def create_job(*, session: Session, league_id: int, kind: str, message: str = "") -> Job:
-    job = Job(id=uuid.uuid4().hex, league_id=league_id, kind=kind, message=message)
+def create_job(*, session: Session, league_id: int, kind: str, params: dict, runner: str,
+               message: str = "") -> Job:
+    job = Job(id=uuid.uuid4().hex, league_id=league_id, kind=kind, params=params, runner=runner,
+              message=message)
     session.add(job)
     session.flush()
     return job
@@ -229,22 +233,32 @@ def get_job(*, session: Session, job_id: str) -> Job | None:
     return session.get(Job, job_id)
 
 
-def list_jobs(*, session: Session, league_id: int) -> list[Job]:
-    return list(session.scalars(select(Job).where(Job.league_id == league_id)
-                                .order_by(Job.created_at.desc())))
+def list_jobs(*, session: Session, league_id: int, statuses: Iterable[str] | None = None) -> list[Job]:
+    query = select(Job).where(Job.league_id == league_id)
+    if statuses is not None:
+        query = query.where(Job.status.in_(list(statuses)))
+    return list(session.scalars(query.order_by(Job.created_at.desc())))
 
 
-def update_job(*, session: Session, job: Job, status: str | None = None,
-               progress: float | None = None, message: str | None = None,
-               pid: int | None = None) -> Job:
-    if status is not None:
-        job.status = status
-    if progress is not None:
-        job.progress = min(max(progress, 0.0), 1.0)
-    if message is not None:
-        job.message = message[:1000]
-    if pid is not None:
-        job.pid = pid
-    job.updated_at = utcnow()
-    session.flush()
-    return job
+def update_job(*, session: Session, job_id: str, only_if: Iterable[str], **values) -> bool:
+    """Write `values` to the job if its status is one of `only_if`; True if it was.
+
+    One conditional UPDATE, so a worker reporting progress, a reader marking its death and a
+    cancel never overwrite each other's verdict. A status of running stamps `started_at`, a
+    final one `finished_at`; text is cut to fit its column.
+    """
+    now = utcnow()
+    values["updated_at"] = now
+    if values.get("status") == "running":
+        values["started_at"] = now
+    if values.get("status") in FINAL:
+        values["finished_at"] = now
+    if "message" in values:
+        values["message"] = values["message"][:1000]
+    if "log_tail" in values:
+        values["log_tail"] = values["log_tail"][-LOG_TAIL_CHARS:]  # a log's end is what counts
+    if "progress" in values:
+        values["progress"] = min(max(values["progress"], 0.0), 1.0)
+    result = session.execute(update(Job).where(Job.id == job_id, Job.status.in_(list(only_if)))
+                             .values(**values).execution_options(synchronize_session=False))
+    return result.rowcount == 1

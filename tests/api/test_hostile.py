@@ -12,8 +12,8 @@ import pytest
 import yaml
 from arboids.league.api import Settings, create_app
 from arboids.league.api.guard import MAX_BODY_BYTES, BodyGuard
+from arboids.league.domain.jobs import FillMatrix
 from arboids.league.services import jobs, leagues
-from arboids.league.storage import repository
 
 PASSWORD = "s3cret-pw"
 START = '{"kind": "start", "config": {"name": "beta", "phases": [{"side": "defender", "env_steps": 10}]%s}}'
@@ -152,14 +152,21 @@ def broken_leagues(root, league):
     (root / "garbled" / "league.yaml").write_text(f"database_url: {url}\nphases: [\n")
 
 
-def test_no_open_get_shows_a_password_or_the_server_root(client, root, league, broken_leagues):
-    # A job that failed on an error quoting a database URL and a server path.
-    with league.sessions.begin() as session:
-        job = repository.create_job(session=session, league_id=league.league_id,
-                                            kind="matrix")
-    with pytest.raises(RuntimeError), jobs.running_job(league, job.id):
-        raise RuntimeError(f"cannot reach postgresql://u:{PASSWORD}@h/db for "
-                           f"{root.resolve() / 'alpha' / 'league.db'}")
+def test_no_open_get_shows_a_password_or_the_server_root(client, root, league, broken_leagues,
+                                                        monkeypatch):
+    # A job that failed on an error quoting a database URL and a server path, also in its log.
+    job = jobs.create_job(league, FillMatrix())
+    secret = f"postgresql://u:{PASSWORD}@h/db for {root.resolve() / 'alpha' / 'league.db'}"
+    jobs.log_path(league, job.id).parent.mkdir(parents=True, exist_ok=True)
+    jobs.log_path(league, job.id).write_text(f"connecting to {secret}\n")
+
+    def fail(*_args):
+        raise RuntimeError(f"cannot reach {secret}")
+
+    monkeypatch.setattr(jobs, "_run", fail)
+    with pytest.raises(RuntimeError):
+        jobs.run_job(league, job.id)
+    assert jobs.get_job(league, job.id).log_tail.startswith("connecting to postgresql://u:***@")
     answers = {path: client.get(path) for path in [
         "/leagues", "/leagues/broken", "/leagues/garbled", "/leagues/nope", "/pool",
         "/pool?league=broken", "/pool?league=garbled", "/pool?league=nope", "/jobs?league=broken",

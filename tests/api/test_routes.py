@@ -92,7 +92,8 @@ def test_a_killed_job_is_reported_failed(client, auth, league):
     while (state := client.get(f"/jobs/{job['id']}").json())["status"] in ("queued", "running"):
         assert time.monotonic() < deadline, state
         time.sleep(0.2)
-    assert state["status"] == "failed" and "exited with code -9" in state["message"]
+    assert state["status"] == "failed" and "ended without reporting an end" in state["message"]
+    assert state["finished_at"] is not None
 
 
 def test_unknown_job_ids_are_404(client):

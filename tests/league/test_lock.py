@@ -14,21 +14,22 @@ import time
 import pytest
 import yaml
 from arboids.league.cli import EXIT_BUSY, app
-from arboids.league.lock import HANDOVER_ENV, LOCK_FILE, LeagueLocked, hand_over, league_lock
+from arboids.league.lock import LOCK_FILE, LeagueLocked, hand_over, league_lock, release_job
 from arboids.league.services import leagues
 from typer.testing import CliRunner
 
-# Waits for `go` to appear, then tries the lock once; holds it for `hold_s` seconds.
+# Waits for `go` to appear, then tries the lock once (for a job, if named); holds it `hold_s`.
 WRITER = textwrap.dedent("""
     import sys, time
     from pathlib import Path
     from arboids.league.lock import LeagueLocked, league_lock
     directory, go, hold_s = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3])
+    job = sys.argv[4] if len(sys.argv) > 4 else None
     print("ready", flush=True)
     while not go.exists():
         time.sleep(0.01)
     try:
-        with league_lock(directory):
+        with league_lock(directory, job=job):
             print("held", flush=True)
             time.sleep(hold_s)
     except LeagueLocked as error:
@@ -36,9 +37,9 @@ WRITER = textwrap.dedent("""
 """)
 
 
-def _writer(directory, go, hold_s=0.0, **env) -> subprocess.Popen:
-    process = subprocess.Popen([sys.executable, "-c", WRITER, str(directory), str(go), str(hold_s)],
-                               stdout=subprocess.PIPE, text=True, env={**os.environ, **env})
+def _writer(directory, go, hold_s=0.0, job=None) -> subprocess.Popen:
+    process = subprocess.Popen([sys.executable, "-c", WRITER, str(directory), str(go), str(hold_s),
+                                *([job] if job else [])], stdout=subprocess.PIPE, text=True)
     assert process.stdout.readline().strip() == "ready"
     return process
 
@@ -113,17 +114,43 @@ def test_a_record_of_another_host_is_never_taken_over(tmp_path):
             pass
 
 
-def test_a_lock_handed_over_is_taken_by_that_process_only(tmp_path):
+def test_a_lock_handed_to_a_job_is_taken_by_that_job_only(tmp_path):
     go = tmp_path / "go"
     go.touch()
     with league_lock(tmp_path):
-        stranger = _writer(tmp_path, go)
-        assert _output(stranger).startswith("refused:")
-        job = _writer(tmp_path, go, hold_s=1.0, **{HANDOVER_ENV: str(os.getpid())})
-        assert job.stdout.readline().strip() == "held"
-        hand_over(tmp_path, job.pid)
-        job.wait(60)
-    with league_lock(tmp_path):  # the job released it when it ended
+        hand_over(tmp_path, "job-a")
+    # Queued: nobody writes yet, but the league stays the job's, even for the process that queued it.
+    assert "(job job-a)" in _output(_writer(tmp_path, go))
+    assert "(job job-a)" in _output(_writer(tmp_path, go, job="job-b"))
+    with pytest.raises(LeagueLocked, match="job job-a"):
+        with league_lock(tmp_path):
+            pass
+    assert _output(_writer(tmp_path, go, job="job-a")) == "held"
+    with league_lock(tmp_path):  # the job's worker released it when it ended
+        pass
+
+
+def test_a_lock_handed_to_a_process_is_taken_over_by_its_job(tmp_path):
+    go = tmp_path / "go"
+    worker = _writer(tmp_path, go, hold_s=1.0, job="job-a")
+    with league_lock(tmp_path):
+        hand_over(tmp_path, "job-a")
+        hand_over(tmp_path, "job-a", pid=worker.pid)  # once its worker is started
+    assert (tmp_path / LOCK_FILE).read_text().split() == [str(worker.pid), socket.gethostname(),
+                                                          "job-a"]
+    go.touch()
+    assert _output(worker) == "held"
+    assert (tmp_path / LOCK_FILE).read_text() == ""
+
+
+def test_the_record_of_a_job_ended_elsewhere_is_released_by_its_id(tmp_path):
+    (tmp_path / LOCK_FILE).write_text("4242 some-other-host job-a\n")
+    release_job(tmp_path, "job-b")
+    with pytest.raises(LeagueLocked, match="job job-a"):
+        with league_lock(tmp_path):
+            pass
+    release_job(tmp_path, "job-a")
+    with league_lock(tmp_path):
         pass
 
 

@@ -57,3 +57,30 @@ def test_processes_opening_a_new_sqlite_league_at_once_all_succeed(tmp_path):
     for worker in workers:
         worker.join(60)
     assert [worker.exitcode for worker in workers] == [0, 0, 0, 0]
+
+
+def test_jobs_of_the_first_schema_survive_the_jobs_as_data_upgrade_and_back(database_url):
+    from alembic import command
+    from arboids.league.storage.db import create_league_engine, upgrade
+
+    engine = create_league_engine(database_url)
+    upgrade(engine, "0001")
+    with engine.begin() as connection:
+        connection.execute(text("INSERT INTO leagues (id, name, config_hash, created_at) "
+                                "VALUES (1, 'old', 'h', CURRENT_TIMESTAMP)"))
+        connection.execute(text(
+            "INSERT INTO jobs (id, league_id, kind, status, progress, message, created_at, "
+            "updated_at) VALUES ('a', 1, 'resume', 'failed', 0, '', CURRENT_TIMESTAMP, "
+            "CURRENT_TIMESTAMP)"))
+    upgrade(engine)
+    with engine.begin() as connection:
+        row = connection.execute(text("SELECT params, runner, log_tail FROM jobs")).one()
+        assert (row.runner, row.log_tail) == ("local", "") and row.params in ({}, "{}")
+        connection.execute(text("UPDATE jobs SET status = 'cancelled'"))
+    config = alembic_config()
+    with engine.begin() as connection:
+        config.attributes["connection"] = connection
+        command.downgrade(config, "0001")
+    with engine.connect() as connection:
+        assert connection.execute(text("SELECT status FROM jobs")).scalar() == "failed"
+    engine.dispose()
