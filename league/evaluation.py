@@ -133,7 +133,8 @@ def evaluate_cells(cells: Sequence[CellSpec], episodes: int, seed: int, env_cfg:
     if not cells:
         return []
     if not ray.is_initialized():
-        ray.init(include_dashboard=False)  # RAY_ADDRESS if set, else a local instance
+        # RAY_ADDRESS if set, else a local instance (no dashboard: nothing here serves jobs)
+        ray.init(include_dashboard=False)
     index = {_play_cell.remote(c, episodes, seed, env_cfg, batch): i for i, c in enumerate(cells)}
     results: list[CellResult | None] = [None] * len(cells)
     pending = list(index)
