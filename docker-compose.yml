@@ -1,12 +1,15 @@
 # A league on a Ray cluster: `docker compose up --scale ray-worker=4`.
 #
 # Every container mounts the same `leagues` volume at /leagues, so a snapshot written by a job
-# is readable by the Ray tasks that evaluate it on any worker. Jobs started through the API run
-# inside the api container and connect to the cluster through RAY_ADDRESS.
+# is readable by the Ray tasks that evaluate it on any worker. A job started through the API is
+# submitted to the Ray head's job API (RAY_API_SERVER_ADDRESS) and its worker runs on the
+# cluster; the API reads the job's status from there. The head's dashboard (the job API) is
+# reachable on the compose network only: it is not published.
 #
 # Required environment (e.g. in a .env file next to this one):
-#   ARBOIDS_API_TOKEN   bearer token for every POST to the API
+#   ARBOIDS_API_TOKEN   bearer token for every POST and DELETE to the API
 #   POSTGRES_PASSWORD   password of the league database
+#   RAY_AUTH_TOKEN      token every Ray node and client shows the cluster (openssl rand -hex 32)
 
 x-arboids: &arboids
   build: .
@@ -17,6 +20,8 @@ x-arboids: &arboids
     ARBOIDS_LEAGUE_ROOT: /leagues
     ARBOIDS_DATABASE_URL: postgresql://arboids:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/arboids
     RAY_ADDRESS: ray-head:6379
+    RAY_AUTH_MODE: token
+    RAY_AUTH_TOKEN: ${RAY_AUTH_TOKEN:?set RAY_AUTH_TOKEN}
 
 services:
   postgres:
@@ -34,7 +39,8 @@ services:
 
   ray-head:
     <<: *arboids
-    command: ["ray", "start", "--head", "--port", "6379", "--block"]
+    command: ["ray", "start", "--head", "--port", "6379", "--dashboard-host", "0.0.0.0",
+              "--dashboard-port", "8265", "--block"]
     shm_size: 2gb
 
   ray-worker:
@@ -51,6 +57,7 @@ services:
     environment:
       <<: *arboids-env
       ARBOIDS_API_TOKEN: ${ARBOIDS_API_TOKEN:?set ARBOIDS_API_TOKEN}
+      RAY_API_SERVER_ADDRESS: http://ray-head:8265  # where jobs are submitted
     ports:
       - "127.0.0.1:8000:8000"  # published on the host's loopback only
     depends_on:

@@ -102,6 +102,24 @@ def test_workers_and_jobs_find_the_ray_head():
     assert SERVICES["ray-worker"]["deploy"]["replicas"] >= 1  # and --scale ray-worker=N
 
 
+def test_the_api_submits_its_jobs_to_the_ray_heads_job_api():
+    head = _resolve(COMMANDS["ray-head"])[2]
+    job_api = f"http://ray-head:{head[head.index('--dashboard-port') + 1]}"
+    api = SERVICES["api"]
+    assert api["environment"]["RAY_API_SERVER_ADDRESS"] == job_api
+    # Served to the other containers, never published on the host.
+    assert head[head.index("--dashboard-host") + 1] == "0.0.0.0"
+    assert "ports" not in SERVICES["ray-head"]
+    assert api["depends_on"]["ray-head"]["condition"] == "service_started"
+
+
+def test_every_ray_node_and_client_shares_one_auth_token():
+    for name in ("ray-head", "ray-worker", "api"):
+        environment = SERVICES[name]["environment"]
+        assert environment["RAY_AUTH_MODE"] == "token"
+        assert environment["RAY_AUTH_TOKEN"] == "value-of-RAY_AUTH_TOKEN", name
+
+
 def test_the_api_reaches_postgres_and_is_guarded():
     api, postgres = SERVICES["api"], SERVICES["postgres"]["environment"]
     url = make_url(api["environment"]["ARBOIDS_DATABASE_URL"])
