@@ -149,14 +149,33 @@ def test_ensembles_keep_their_weights_and_refuse_non_positive_ones(sessions, lea
 
 def test_job_progress_is_clamped_and_timestamps_advance(sessions, league_id):
     with sessions.begin() as session:
-        job = repository.create_job(session=session, league_id=league_id, kind="matrix")
+        job = repository.create_job(session=session, league_id=league_id, kind="matrix",
+                                    params={"episodes": 8}, runner="local")
         created = job.updated_at
-        repository.update_job(session=session, job=job, status="running", progress=1.7,
-                              message="x" * 2000, pid=123)
+        assert repository.update_job(session=session, job_id=job.id, only_if=("queued",),
+                                     status="running", progress=1.7, message="x" * 2000,
+                                     log_tail="y" * 5000, pid=123)
     with sessions() as session:
         stored = repository.get_job(session=session, job_id=job.id)
     assert (stored.status, stored.progress, len(stored.message), stored.pid) == (
         "running", 1.0, 1000, 123)
-    assert stored.updated_at >= created
+    assert (stored.params, len(stored.log_tail)) == ({"episodes": 8}, 4000)
+    assert stored.updated_at >= created and stored.started_at is not None
+    assert stored.finished_at is None
     with pytest.raises(IntegrityError), sessions.begin() as session:
-        repository.update_job(session=session, job=session.merge(stored), status="lost")
+        repository.update_job(session=session, job_id=job.id, only_if=("running",), status="lost")
+
+
+def test_a_job_write_applies_only_in_the_status_its_writer_expects(sessions, league_id):
+    with sessions.begin() as session:
+        job = repository.create_job(session=session, league_id=league_id, kind="resume",
+                                    params={}, runner="ray")
+        assert repository.update_job(session=session, job_id=job.id, only_if=("queued", "running"),
+                                     status="cancelled")
+        # A worker's late success, or a reader's verdict of death, does not replace the cancel.
+        assert not repository.update_job(session=session, job_id=job.id,
+                                         only_if=("queued", "running"), status="succeeded")
+    with sessions() as session:
+        stored = repository.get_job(session=session, job_id=job.id)
+    assert (stored.status, stored.runner) == ("cancelled", "ray")
+    assert stored.finished_at is not None
