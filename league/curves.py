@@ -156,6 +156,18 @@ def latest_attempts(rows: list[dict]) -> list[dict]:
     return kept
 
 
+def curve_rows(league: LeagueHandle) -> dict[str, list[dict]]:
+    """The rows each series of SERIES draws, by its key, each with its "league_steps"."""
+    config = league.config
+    training = latest_attempts(read_rows(league.directory / PROGRESS_FILE))
+    for row in training:
+        row["league_steps"] = config.steps_before(int(row["phase"])) + int(row["phase_steps"])
+    rows = {"training": training}
+    for row in read_rows(league.directory / EVALUATIONS_FILE):
+        rows.setdefault(row["against"], []).append(row)
+    return rows
+
+
 def plot_progress(league: LeagueHandle, path: Path) -> Path:
     """Draw the alternating-training panels to `path`: defender success, defender collision
     rate and attacker success against league env steps, each phase shaded by its learning
@@ -167,12 +179,7 @@ def plot_progress(league: LeagueHandle, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     config = league.config
-    training = latest_attempts(read_rows(league.directory / PROGRESS_FILE))
-    for row in training:
-        row["league_steps"] = config.steps_before(int(row["phase"])) + int(row["phase_steps"])
-    rows = {"training": training}
-    for row in read_rows(league.directory / EVALUATIONS_FILE):
-        rows.setdefault(row["against"], []).append(row)
+    rows = curve_rows(league)
     figure, axes = plt.subplots(len(PANELS), 1, sharex=True, figsize=(7, 7.5), dpi=110)
     for axis, (title, value_of) in zip(axes, PANELS):
         for index, phase in enumerate(config.phases):

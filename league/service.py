@@ -608,27 +608,34 @@ class Evaluation:
 
 def evaluate(league: LeagueHandle, member_name: str, against: str = "pool",
              progress: Progress | None = None) -> Evaluation:
-    """Play what is missing of `member` vs the pool (or an ensemble), then report.
+    """Play what is missing of `member` vs the pool (or an ensemble), then report
+    (`evaluation_report`)."""
+    member, mix, opponents = _evaluation_opponents(league, member_name, against)
+    if member.side == "defender":
+        play_matrix(league, defenders=[member.name], attackers=opponents, progress=progress)
+    else:
+        play_matrix(league, defenders=opponents, attackers=[member.name], progress=progress)
+    return evaluation_report(league, member_name, against)
+
+
+def evaluation_report(league: LeagueHandle, member_name: str,
+                      against: str = "pool") -> Evaluation:
+    """`member` vs the pool (or an ensemble) from the stored matches alone; refused while
+    a cell is missing.
 
     Against an ensemble (defenders only): success vs each member, the mixture and the worst
     member. A trained defender against the pool also gets the overfitting report: attackers
     that were in the pool before it (trained against), APF, and those added after (held out).
     """
-    member = get_member(league, member_name)
-    mix = None if against == "pool" else get_ensemble(league, against)
-    if mix is not None and member.side != "defender":
-        raise LeagueError(f"ensembles are attackers: evaluate a defender against {against!r}, "
-                          f"not the attacker {member_name!r}")
-    opponent_side = "attacker" if member.side == "defender" else "defender"
-    opponents = list(mix.members) if mix else [m.name for m in pool(league, opponent_side)]
-    if member.side == "defender":
-        play_matrix(league, defenders=[member.name], attackers=opponents, progress=progress)
-    else:
-        play_matrix(league, defenders=opponents, attackers=[member.name], progress=progress)
+    member, mix, opponents = _evaluation_opponents(league, member_name, against)
     current = matrix(league)
     by_name = {m.name: m for m in current.defenders + current.attackers}
     results = {name: (current.cell(member, by_name[name]) if member.side == "defender"
                       else current.cell(by_name[name], member)) for name in opponents}
+    missing = [name for name, cell in results.items() if cell is None]
+    if missing:
+        raise LeagueError(f"{member.name} has not played {', '.join(missing)} yet: evaluate it "
+                        f"against {against}")
     report = ensemble_report({n: c.counts for n, c in results.items()}, mix) if mix else None
     overfit = None
     if mix is None and member.side == "defender" and member.phase is not None:
@@ -636,6 +643,19 @@ def evaluate(league: LeagueHandle, member_name: str, against: str = "pool",
         held_out = [n for n in opponents if by_name[n].id > member.id]
         overfit = overfitting_report({n: c.counts for n, c in results.items()}, trained, held_out)
     return Evaluation(member.name, member.side, against, results, report, overfit)
+
+
+def _evaluation_opponents(league: LeagueHandle, member_name: str,
+                          against: str) -> tuple[PoolMember, EnsembleMix | None, list[str]]:
+    """(the member, the ensemble or None for the pool, the names of its opponents)."""
+    member = get_member(league, member_name)
+    mix = None if against == "pool" else get_ensemble(league, against)
+    if mix is not None and member.side != "defender":
+        raise LeagueError(f"ensembles are attackers: evaluate a defender against {against!r}, "
+                          f"not the attacker {member_name!r}")
+    opponent_side = "attacker" if member.side == "defender" else "defender"
+    opponents = list(mix.members) if mix else [m.name for m in pool(league, opponent_side)]
+    return member, mix, opponents
 
 
 # --- jobs ----------------------------------------------------------------------------------

@@ -1,14 +1,16 @@
-"""Dependencies shared by the routes: settings, the bearer token scheme, the league asked for."""
+"""Shared by the routes: settings, the bearer token scheme, the league asked for, and how a
+refusal of the service layer is answered."""
 
 from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import Depends, Query, Request, Security
+from fastapi import Depends, Query, Request, Security, status
 from fastapi.security import HTTPBearer
 
 from .. import service
 from ..config import NAME_PATTERN
+from ..errors import redact
 from .schemas import error_responses
 from .settings import Settings
 
@@ -37,3 +39,14 @@ LeagueDep = Annotated[service.LeagueHandle, Depends(get_league)]
 # What the OpenAPI document lists: a route on one league (LeagueDep), and a POST (TokenRequired).
 LEAGUE_ERRORS = error_responses(400, 404, 409, 422)
 POST_ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422)
+
+_STATUS = ((service.NotFound, status.HTTP_404_NOT_FOUND),
+           (service.Conflict, status.HTTP_409_CONFLICT),
+           (service.LeagueError, status.HTTP_400_BAD_REQUEST))
+
+
+def public_error(error: service.LeagueError, settings: Settings) -> tuple[int, str]:
+    """The HTTP status of a refusal and its message as any client may read it."""
+    code = next(code for kind, code in _STATUS if isinstance(error, kind))
+    # Messages name leagues, not folders; should one slip through, the server's root is hidden.
+    return code, redact(str(error)).replace(str(settings.root.resolve()), "<root>")

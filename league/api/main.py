@@ -9,15 +9,12 @@ from fastapi import FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from .. import service
-from ..errors import field_errors, redact, summary
+from .. import dashboard, service
+from ..errors import field_errors, summary
+from .deps import public_error
 from .guard import BodyGuard
-from .routes import evaluations, jobs, matrix, pool, ratings
+from .routes import ensembles, evaluations, jobs, matrix, pool, ratings
 from .settings import Settings, settings_from_env
-
-_STATUS = ((service.NotFound, status.HTTP_404_NOT_FOUND),
-           (service.Conflict, status.HTTP_409_CONFLICT),
-           (service.LeagueError, status.HTTP_400_BAD_REQUEST))
 
 
 def create_app(settings: Settings) -> FastAPI:
@@ -28,16 +25,13 @@ def create_app(settings: Settings) -> FastAPI:
 
     app = FastAPI(title="ARBoids league", version="1", lifespan=lifespan,
                   description="Adversarial league of ARBoids defenders and attackers. GET "
-                  "requests are open; every POST needs `Authorization: Bearer <token>`.")
+                  "requests are open; every POST needs `Authorization: Bearer <token>`. "
+                  "The web dashboard is at `/`.")
     app.state.settings = settings
-
-    server_root = str(settings.root.resolve())
 
     @app.exception_handler(service.LeagueError)
     async def league_error(_request: Request, error: service.LeagueError) -> JSONResponse:
-        code = next(code for kind, code in _STATUS if isinstance(error, kind))
-        # Messages name leagues, not folders; should one slip through, the server's root is hidden.
-        detail = redact(str(error)).replace(server_root, "<root>")
+        code, detail = public_error(error, settings)
         return JSONResponse({"detail": detail}, status_code=code)
 
     @app.exception_handler(RequestValidationError)
@@ -47,8 +41,9 @@ def create_app(settings: Settings) -> FastAPI:
         return JSONResponse({"detail": errors, "message": summary(errors)},
                             status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
 
-    for module in (jobs, pool, ratings, matrix, evaluations):
+    for module in (jobs, pool, ratings, matrix, evaluations, ensembles):
         app.include_router(module.router)
+    dashboard.mount(app)
     app.add_middleware(BodyGuard, settings=settings, routes=app.router.routes)
     return app
 

@@ -179,6 +179,23 @@ class EvaluationCreate(_Request):
     against: Name = Field("pool", description='"pool" or an ensemble name.')
 
 
+Weight = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+
+class EnsembleCreate(_Request):
+    """A named mixture of attacker pool members; the weights are normalised to sum to 1."""
+
+    league: Name | None = None
+    name: Name
+    weights: dict[Name, Weight] = Field(min_length=1, max_length=256,
+                                        examples=[{"apf": 0.5, "attacker-p1-2000": 0.5}])
+
+
+class EnsemblePublic(BaseModel):
+    name: str
+    mixture: dict[str, float] = Field(description="Member -> normalised weight.")
+
+
 # --- error answers, as the OpenAPI document lists them -----------------------------------------
 
 
@@ -255,6 +272,11 @@ def league_public(current: service.LeagueStatus) -> LeaguePublic:
                         phases=[PhasePublic.model_validate(p) for p in current.phases],
                         members=current.members, cells_played=current.cells_played,
                         cells_total=current.cells_total)
+
+
+def ensemble_public(mix) -> EnsemblePublic:
+    """`mix` as from `service.get_ensemble` or `service.create_ensemble`."""
+    return EnsemblePublic(name=mix.name, mixture=mix.mixture())
 
 
 def job_public(league_name: str, job) -> JobPublic:

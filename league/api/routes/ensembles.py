@@ -1,0 +1,21 @@
+from fastapi import APIRouter, status
+
+from ... import service
+from ..deps import LEAGUE_ERRORS, POST_ERRORS, LeagueDep, SettingsDep, TokenRequired
+from ..schemas import EnsembleCreate, EnsemblePublic, ensemble_public
+
+router = APIRouter(tags=["ensembles"])
+
+
+@router.post("/ensembles", response_model=EnsemblePublic, status_code=status.HTTP_201_CREATED,
+             dependencies=[TokenRequired], responses=POST_ERRORS)
+def create_ensemble(body: EnsembleCreate, settings: SettingsDep) -> EnsemblePublic:
+    """Store a named mixture of attackers, to evaluate defenders against."""
+    league = service.open_league(settings.root, body.league)
+    return ensemble_public(service.create_ensemble(league, body.name, body.weights))
+
+
+@router.get("/ensembles", response_model=list[EnsemblePublic], responses=LEAGUE_ERRORS)
+def list_ensembles(league: LeagueDep) -> list[EnsemblePublic]:
+    return [ensemble_public(service.get_ensemble(league, name))
+            for name in service.list_ensembles(league)]

@@ -1,0 +1,181 @@
+"""The dashboard's pages: each reads the service layer through the calls the JSON routes make
+and renders the same `...Public` models they return, so a page and the API never disagree.
+
+Pages are open GETs, like the API's. What changes state (launching a job, creating an
+ensemble) is a form that the page's script posts to the JSON API with the token the user gave;
+see static/dashboard.js.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import APIRouter, FastAPI, Request, status
+from fastapi import Path as PathParameter
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import HTMLResponse
+from fastapi.routing import APIRoute
+from fastapi.staticfiles import StaticFiles
+from fastapi.templating import Jinja2Templates
+from jinja2 import Environment, FileSystemLoader
+
+from .. import curves, service
+from ..api.deps import SettingsDep, public_error
+from ..api.schemas import (
+    EnsemblePublic,
+    MemberPublic,
+    ensemble_public,
+    job_public,
+    league_public,
+    matrix_public,
+    ratings_public,
+)
+from ..api.settings import Settings
+from ..config import NAME_PATTERN
+from ..errors import field_errors, summary
+from . import charts
+
+HERE = Path(__file__).parent
+# Same-origin scripts, styles and images only: nothing inline, nothing from elsewhere.
+SECURITY_HEADERS = {
+    "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; object-src 'none'; "
+                               "base-uri 'none'; form-action 'none'; frame-ancestors 'none'",
+    "X-Content-Type-Options": "nosniff",
+    "Referrer-Policy": "no-referrer",
+}
+
+templates = Jinja2Templates(env=Environment(loader=FileSystemLoader(HERE / "templates"),
+                                            autoescape=True, trim_blocks=True,
+                                            lstrip_blocks=True))
+templates.env.filters["when"] = lambda moment: (moment.strftime("%Y-%m-%d %H:%M:%S UTC")
+                                                if moment else "")
+
+Name = Annotated[str, PathParameter(pattern=NAME_PATTERN)]
+
+
+def _render(request: Request, template: str, context: dict[str, Any],
+            status_code: int = status.HTTP_200_OK) -> HTMLResponse:
+    return templates.TemplateResponse(request, template, context, status_code=status_code,
+                                      headers=SECURITY_HEADERS)
+
+
+class PageRoute(APIRoute):
+    """A page's route: what the service layer refuses, or a malformed name in the URL, is
+    answered with an HTML page saying so (with the API's status code), not with JSON."""
+
+    def get_route_handler(self):
+        handler = super().get_route_handler()
+
+        async def handle(request: Request):
+            try:
+                return await handler(request)
+            except service.LeagueError as error:
+                code, detail = public_error(error, request.app.state.settings)
+            except RequestValidationError as error:
+                code = status.HTTP_422_UNPROCESSABLE_CONTENT
+                detail = summary(field_errors(error.errors()))
+            return _render(request, "error.html", {"detail": detail}, code)
+
+        return handle
+
+
+router = APIRouter(route_class=PageRoute, include_in_schema=False,
+                   default_response_class=HTMLResponse)
+
+
+def mount(app: FastAPI) -> None:
+    """Serve the pages at / and /ui/, and their scripts and styles at /static/."""
+    app.include_router(router)
+    app.mount("/static", StaticFiles(directory=HERE / "static"), name="static")
+
+
+@router.get("/")
+def leagues_page(request: Request, settings: SettingsDep):
+    leagues, unreadable = [], []
+    for name in service.list_leagues(settings.root):
+        try:
+            leagues.append(league_public(service.status(service.open_league(settings.root, name))))
+        except service.LeagueError as error:
+            unreadable.append((name, public_error(error, settings)[1]))
+    return _render(request, "leagues.html", {"leagues": leagues, "unreadable": unreadable})
+
+
+@router.get("/ui/{league}")
+def league_page(request: Request, league: Name, settings: SettingsDep):
+    handle = service.open_league(settings.root, league)
+    current = service.status(handle)
+    return _render(request, "league.html", {
+        "league": league, "page": "league", "status": league_public(current),
+        "jobs": [job_public(league, job) for job in current.jobs],
+        "defenders": [m.name for m in service.pool(handle, "defender")],
+        "curves": charts.phase_curves(handle.config, curves.curve_rows(handle)),
+    })
+
+
+@router.get("/ui/{league}/pool")
+def pool_page(request: Request, league: Name, settings: SettingsDep):
+    handle = service.open_league(settings.root, league)
+    members = [MemberPublic.model_validate(m) for m in service.pool(handle)]
+    return _render(request, "pool.html", {
+        "league": league, "page": "pool", "members": members,
+        "names": {m.id: m.name for m in members}, "ensembles": _ensembles(handle),
+    })
+
+
+@router.get("/ui/{league}/members/{member}")
+def member_page(request: Request, league: Name, member: Name, settings: SettingsDep):
+    handle = service.open_league(settings.root, league)
+    members = {m.id: MemberPublic.model_validate(m) for m in service.pool(handle)}
+    this = MemberPublic.model_validate(service.get_member(handle, member))
+    lineage = [this]
+    while lineage[-1].parent_id is not None:
+        lineage.append(members[lineage[-1].parent_id])
+    key, opponent_key = ("defender", "attacker") if this.side == "defender" else ("attacker",
+                                                                                  "defender")
+    played = {getattr(cell, opponent_key): cell for cell in matrix_public(service.matrix(handle)).cells
+              if getattr(cell, key) == member}
+    opponents = [m.name for m in members.values() if m.side == opponent_key]
+    ensembles = _ensembles(handle)
+    # Each report is read from stored matches; one not played yet says what to evaluate.
+    reports = {against: _report(handle, member, against, settings)
+               for against in ["pool"] + ([e.name for e in ensembles] if this.side == "defender"
+                                          else [])}
+    return _render(request, "member.html", {
+        "league": league, "page": "pool", "member": this, "lineage": lineage,
+        "opponents": opponents, "played": played, "reports": reports, "ensembles": ensembles,
+        "members": list(members.values()),
+    })
+
+
+@router.get("/ui/{league}/ratings")
+def ratings_page(request: Request, league: Name, settings: SettingsDep):
+    handle = service.open_league(settings.root, league)
+    view = service.nash(handle)
+    return _render(request, "ratings.html", {
+        "league": league, "page": "ratings",
+        "ratings": ratings_public(service.ratings(handle), view), "left_out": view.left_out,
+    })
+
+
+@router.get("/ui/{league}/matrix")
+def matrix_page(request: Request, league: Name, settings: SettingsDep):
+    current = matrix_public(service.matrix(service.open_league(settings.root, league)))
+    return _render(request, "matrix.html", {
+        "league": league, "page": "matrix", "matrix": current,
+        "heatmap": charts.heatmap(current.defenders, current.attackers, current.cells),
+    })
+
+
+def _ensembles(handle: service.LeagueHandle) -> list[EnsemblePublic]:
+    return [ensemble_public(service.get_ensemble(handle, name))
+            for name in service.list_ensembles(handle)]
+
+
+def _report(handle: service.LeagueHandle, member: str, against: str,
+            settings: Settings) -> service.Evaluation | str:
+    """The member's evaluation report against `against`, or why there is none yet."""
+    try:
+        return service.evaluation_report(handle, member, against)
+    except service.LeagueError as error:
+        return public_error(error, settings)[1]
