@@ -38,6 +38,10 @@ SNAPSHOTS = (
     ("attacker-p3-2000", "attacker", "attacker_sac", 3, "attacker-p1-2000"),
 )
 EPISODES_PER_ROUND = 16
+# Every page of the dashboard, on these leagues.
+PAGES = ["/", "/ui/demo", "/ui/demo/pool", "/ui/demo/ratings", "/ui/demo/matrix",
+         "/ui/demo/members/defender-p2-2000", "/ui/demo/members/attacker-p1-2000",
+         "/ui/demo/members/boids", "/ui/tiny"]
 
 
 def build_demo_league(root: Path) -> service.LeagueHandle:

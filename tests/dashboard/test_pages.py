@@ -7,11 +7,8 @@ import re
 import pytest
 from arboids.league import service
 from arboids.league.storage import repository
+from dashboard_harness import PAGES
 from fastapi.testclient import TestClient
-
-PAGES = ["/", "/ui/demo", "/ui/demo/pool", "/ui/demo/ratings", "/ui/demo/matrix",
-         "/ui/demo/members/defender-p2-2000", "/ui/demo/members/attacker-p1-2000",
-         "/ui/demo/members/boids", "/ui/tiny"]
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,161 @@
+"""The dashboard in a real headless Chromium (Debian's chromium and chromium-driver), served by
+uvicorn on a loopback port: one browser and one server for the whole module."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import httpx
+import pytest
+from dashboard_harness import PAGES, TOKEN, chromium, chromium_missing, serving
+
+JOB_TIMEOUT_S = 240
+
+
+@pytest.fixture(scope="module")
+def base_url(app):
+    with serving(app) as url:
+        yield url
+
+
+@pytest.fixture(scope="module")
+def browser():
+    reason = chromium_missing()
+    if reason is not None:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"the browser tests must run in CI: {reason}")
+        pytest.skip(reason)
+    with chromium() as driver:
+        driver.set_script_timeout(30)
+        yield driver
+
+
+def _open(browser, url: str) -> None:
+    """Load a page and wait until its script has run (the jobs table's first refresh too)."""
+    browser.get_log("browser")  # what earlier pages logged
+    browser.get(url)
+    _until(lambda: browser.execute_script("return document.readyState") == "complete")
+    time.sleep(0.3)
+
+
+def _until(condition, timeout_s: float = 15, every_s: float = 0.1):
+    deadline = time.monotonic() + timeout_s
+    while not (value := condition()):
+        assert time.monotonic() < deadline, "timed out waiting"
+        time.sleep(every_s)
+    return value
+
+
+def _errors(browser) -> list[dict]:
+    return [entry for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+
+
+def _text(browser, selector: str) -> list[str]:
+    return browser.execute_script(
+        "return [...document.querySelectorAll(arguments[0])].map(e => e.textContent.trim())",
+        selector)
+
+
+def test_every_page_loads_without_console_errors(browser, base_url):
+    for path in PAGES:
+        _open(browser, base_url + path)
+        assert _errors(browser) == [], path
+        assert browser.title.endswith("ARBoids league"), path
+
+
+def test_leaderboards_and_nash_view_equal_the_api(browser, base_url):
+    api = httpx.get(f"{base_url}/ratings", params={"league": "demo", "nash": "true"}).json()
+    _open(browser, f"{base_url}/ui/demo/ratings")
+    for role in ("defender", "attacker"):
+        table = f"#leaderboard-{role} tbody tr"
+        assert _text(browser, f"{table} td:nth-child(2)") == [r["member"] for r in api[role]]
+        assert _text(browser, f"{table} [data-field=mu-sigma]") == [
+            f"{r['mu']:.2f} ± {r['sigma']:.2f}" for r in api[role]]
+        assert _text(browser, f"{table} [data-field=ordinal]") == [
+            f"{r['ordinal']:.2f}" for r in api[role]]
+        mixture, scores = api["nash"][f"{role}_mixture"], api["nash"][f"{role}_scores"]
+        assert _text(browser, f"#nash-{role} tbody td:first-child") == list(mixture)
+        assert _text(browser, f"#nash-{role} [data-field=weight]") == [
+            f"{w:.3f}" for w in mixture.values()]
+        assert _text(browser, f"#nash-{role} [data-field=score]") == [
+            f"{scores[name]:+.3f}" for name in mixture]
+    assert _text(browser, "[data-field=nash-value]") == [f"{api['nash']['value']:.1%}"]
+
+
+def test_heatmap_cells_equal_the_api_with_their_counts_on_hover(browser, base_url):
+    api = httpx.get(f"{base_url}/matrix", params={"league": "demo"}).json()
+    _open(browser, f"{base_url}/ui/demo/matrix")
+    shown = browser.execute_script("""
+        return [...document.querySelectorAll("g.matrix-cell")].map(g => ({
+            defender: g.dataset.defender, attacker: g.dataset.attacker,
+            value: g.querySelector("text").textContent,
+            hover: g.querySelector("title").textContent}))""")
+    assert len(shown) == len(api["defenders"]) * len(api["attackers"]) == len(api["cells"])
+    cells = {(c["defender"], c["attacker"]): c for c in api["cells"]}
+    for cell in shown:
+        expected = cells[cell["defender"], cell["attacker"]]
+        assert cell["value"] == f"{expected['success_rate']:.0%}"
+        for outcome in ("capture", "timeout", "breach", "collision", "passed"):
+            assert f"{outcome} {expected[outcome]}" in cell["hover"]
+        assert f"{expected['successes']} of {expected['episodes']} episodes" in cell["hover"]
+
+
+def _submit(browser, form: str) -> str:
+    """Submit `form` (a CSS selector) and wait for its answer line; returns that line."""
+    browser.execute_script("document.querySelector(arguments[0]).requestSubmit()", form)
+    return _until(lambda: (line := _text(browser, f"{form} .form-status")[0])
+                  and line != "Sending…" and line)
+
+
+def test_a_request_without_the_token_is_refused_and_the_page_says_so(browser, base_url):
+    _open(browser, f"{base_url}/ui/tiny")
+    browser.execute_script("sessionStorage.clear()")
+    line = _submit(browser, "#resume-form")
+    assert line.startswith("Refused (401): a bearer token is required")
+    assert "Enter the API token" in line
+    assert browser.find_element("id", "token-form").is_displayed()
+    assert httpx.get(f"{base_url}/jobs", params={"league": "tiny"}).json() == []
+
+
+def test_an_ensemble_is_created_from_the_form(browser, base_url):
+    _open(browser, f"{base_url}/ui/demo/pool")
+    browser.execute_script("sessionStorage.setItem('arboids-api-token', arguments[0])", TOKEN)
+    browser.execute_script("""
+        const form = document.querySelector("#ensemble-form");
+        form.elements.name.value = "from-the-form";
+        form.elements["weights.apf"].value = "3";
+        form.elements["weights.attacker-p1-2000"].value = "1";""")
+    assert _submit(browser, "#ensemble-form") == "Ensemble from-the-form created. Reload to use it"
+    listed = httpx.get(f"{base_url}/ensembles", params={"league": "demo"}).json()
+    assert {"name": "from-the-form", "mixture": {"apf": 0.75, "attacker-p1-2000": 0.25}} in listed
+
+
+def test_a_job_launched_from_the_form_appears_and_its_progress_advances(browser, base_url):
+    _open(browser, f"{base_url}/ui/tiny")
+    browser.execute_script("sessionStorage.clear()")
+    _open(browser, f"{base_url}/ui/tiny")
+    token_form = browser.find_element("id", "token-form")
+    token_form.find_element("name", "token").send_keys(TOKEN)
+    token_form.find_element("tag name", "button").click()
+    _until(lambda: browser.find_element("id", "token-kept").is_displayed())
+    assert TOKEN not in browser.current_url  # kept in the session, never in a URL
+
+    # Ten rounds of four episodes of the one cell (boids vs apf): progress in tenths.
+    browser.execute_script("document.querySelector('#matrix-form [name=episodes]').value = 40")
+    assert _submit(browser, "#matrix-form").startswith("Job ")
+    [job] = httpx.get(f"{base_url}/jobs", params={"league": "tiny"}).json()
+    row = f'#jobs tr[data-job="{job["id"]}"]'
+    seen = []
+    deadline = time.monotonic() + JOB_TIMEOUT_S
+    while True:
+        status, progress = _text(browser, f"{row} [data-field=status], {row} [data-field=progress]")
+        if not seen or seen[-1] != (status, progress):
+            seen.append((status, progress))
+        if status in ("succeeded", "failed") or time.monotonic() > deadline:
+            break
+        time.sleep(0.2)
+    assert seen[-1] == ("succeeded", "100.0%"), seen
+    fractions = [float(progress.rstrip("%")) for _, progress in seen]
+    assert fractions == sorted(fractions) and fractions[0] < 100, seen
+    assert _errors(browser) == []
