@@ -14,7 +14,7 @@ from markupsafe import Markup, escape
 from ..config import LeagueConfig
 from ..curves import PANELS
 
-WIDTH = 760
+WIDTH = 1000
 PANEL_HEIGHT = 140
 LEFT, RIGHT, TOP, GAP, BOTTOM = 52, 16, 44, 22, 40
 
@@ -28,7 +28,8 @@ SIDE_COLOURS = {"defender": "#2166ac", "attacker": "#b2182b"}
 
 # Heat-map colours: attacker wins (0) to defender wins (1), through a light neutral.
 LOW, MIDDLE, HIGH = (178, 24, 43), (244, 241, 234), (33, 102, 172)
-CELL_WIDTH, CELL_HEIGHT = 64, 34
+CELL_WIDTH, CELL_HEIGHT = 88, 42
+LETTER_WIDTH = 7.4  # of the 12 px labels, about
 
 
 def _element(tag: str, content: str = "", **attributes: object) -> str:
@@ -44,8 +45,8 @@ def _number(value: object) -> object:
 
 def _svg(width: float, height: float, label: str, content: list[str]) -> Markup:
     return Markup(_element("svg", "".join(content), xmlns="http://www.w3.org/2000/svg",
-                           viewBox=f"0 0 {width:.0f} {height:.0f}", role="img",
-                           aria_label=label, class_="chart"))
+                           viewBox=f"0 0 {width:.0f} {height:.0f}", width=round(width),
+                           height=round(height), role="img", aria_label=label, class_="chart"))
 
 
 def _tick_steps(total: int) -> list[int]:
@@ -142,18 +143,21 @@ def heatmap(defenders: Sequence[str], attackers: Sequence[str], cells: Sequence)
     """Defender success per (defender row, attacker column); `cells` are the API's CellPublic.
     A cell's hover text gives its outcome counts; a cell never played is left blank."""
     by_pair = {(cell.defender, cell.attacker): cell for cell in cells}
-    left = 16 + 7.2 * max(map(len, defenders), default=4)
-    top = 16 + 5.2 * max(map(len, attackers), default=4)
-    width, height = left + CELL_WIDTH * len(attackers) + 8, top + CELL_HEIGHT * len(defenders) + 8
+    left = 16 + LETTER_WIDTH * max(map(len, defenders), default=4)
+    # Column labels run up and to the right at 35 degrees from the middle of their column.
+    label = LETTER_WIDTH * max(map(len, attackers), default=4)
+    top = 16 + 0.58 * label
+    width = left + CELL_WIDTH * (len(attackers) - 0.5) + max(0.82 * label, CELL_WIDTH / 2) + 8
+    height = top + CELL_HEIGHT * len(defenders) + 8
     content = []
     for column, attacker in enumerate(attackers):
         x = left + CELL_WIDTH * (column + 0.5)
-        content.append(_element("text", escape(attacker), x=x, y=top - 8, class_="small",
+        content.append(_element("text", escape(attacker), x=x, y=top - 8, class_="label",
                                 transform=f"rotate(-35 {x:.1f} {top - 8:.1f})"))
     for row, defender in enumerate(defenders):
         y = top + CELL_HEIGHT * row
         content.append(_element("text", escape(defender), x=left - 8, y=y + CELL_HEIGHT / 2 + 4,
-                                text_anchor="end", class_="small"))
+                                text_anchor="end", class_="label"))
         for column, attacker in enumerate(attackers):
             cell = by_pair.get((defender, attacker))
             x = left + CELL_WIDTH * column

@@ -3,7 +3,7 @@ the system's headless Chromium.
 
 Leagues are written straight into their rows and files (nothing trains or plays). The league
 "demo" has four finished phases, a snapshot per phase with its lineage, every
-cross-play cell played, ratings, an ensemble, curves and two finished jobs. The league "tiny"
+cross-play cell played, ratings, an ensemble, curves and three jobs (one shown running). The league "tiny"
 holds only the scripted members, so a real job on it (a matrix fill) runs in seconds.
 """
 
@@ -70,9 +70,11 @@ def build_demo_league(root: Path) -> service.LeagueHandle:
                     repository.record_match(
                         session=session, defender_id=ids[defender], attacker_id=ids[attacker],
                         seed=seed, counts=_round(chance, 0.35 + 0.12 * strength - 0.08 * weakness))
-        for kind, message in (("resume", "done"), ("matrix", "done")):
+        for kind, status, progress, message in (
+                ("resume", "succeeded", 1.0, "done"), ("matrix", "succeeded", 1.0, "done"),
+                ("evaluate", "running", 0.4, "defender-p2-2000 vs attacker-p3-2000: 69% of 16")):
             job = repository.create_job(session=session, league_id=league.league_id, kind=kind)
-            repository.update_job(session=session, job=job, status="succeeded", progress=1.0,
+            repository.update_job(session=session, job=job, status=status, progress=progress,
                                   message=message)
     service.update_ratings(league)
     service.create_ensemble(league, "hard-mix", {"apf": 0.5, "attacker-p3-2000": 0.5})
