@@ -24,8 +24,9 @@ CASES = [(f"{method.upper()} {path}", mode) for path, item in DOCUMENT["paths"].
          if mode is GenerationMode.POSITIVE or {"parameters", "requestBody"} & operation.keys()]
 # A job body that fits the document may still be refused, as the document lists: 400 once a
 # generated start job made the league ambiguous, 409 while another job writes, 422 for rules
-# JSON Schema cannot state (snapshot_every <= env_steps, agility low <= high, ...).
-STATE_DEPENDENT = {"POST /jobs"}
+# JSON Schema cannot state (snapshot_every <= env_steps, agility low <= high, ...). An ensemble
+# is refused (400) unless it mixes attackers of the pool, and (409) when its name is taken.
+STATE_DEPENDENT = {"POST /jobs", "POST /ensembles"}
 
 
 @pytest.mark.parametrize("label, mode", CASES,
