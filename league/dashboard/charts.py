@@ -12,18 +12,15 @@ from collections.abc import Callable, Sequence
 from markupsafe import Markup, escape
 
 from ..config import LeagueConfig
-from ..curves import PANELS
+from ..curves import PANELS, SERIES
 
 WIDTH = 1000
 PANEL_HEIGHT = 140
 LEFT, RIGHT, TOP, GAP, BOTTOM = 52, 16, 44, 22, 40
 
-# The curves' series: key of the rows in `curves.curve_rows`, legend label, colour, marker.
-CURVE_SERIES = (
-    ("training", "training episodes", "#8a8f98", None),
-    ("scripted", "learner vs scripted (APF / Boids)", "#2e8b57", "circle"),
-    ("frozen", "learner vs latest frozen member", "#7b4fa8", "square"),
-)
+# How each of `curves.SERIES` is drawn here, by its key: colour, and marker (None: a bare line).
+SERIES_LOOK = {"training": ("#8a8f98", None), "scripted": ("#2e8b57", "circle"),
+               "frozen": ("#7b4fa8", "square")}
 SIDE_COLOURS = {"defender": "#2166ac", "attacker": "#b2182b"}
 
 # Heat-map colours: attacker wins (0) to defender wins (1), through a light neutral.
@@ -76,8 +73,8 @@ def phase_curves(config: LeagueConfig, rows: dict[str, list[dict]]) -> Markup:
 
     content = [_element("text", escape(label), x=LEFT + 24 + 250 * index, y=14, class_="legend")
                + _element("line", x1=LEFT + 250 * index, x2=LEFT + 18 + 250 * index, y1=10, y2=10,
-                          stroke=colour, stroke_width=2)
-               for index, (_, label, colour, _) in enumerate(CURVE_SERIES)]
+                          stroke=SERIES_LOOK[key][0], stroke_width=2)
+               for index, (label, _, key) in enumerate(SERIES)]
     for panel, (title, value_of) in enumerate(PANELS):
         top = TOP + panel * (PANEL_HEIGHT + GAP)
 
@@ -98,9 +95,9 @@ def phase_curves(config: LeagueConfig, rows: dict[str, list[dict]]) -> Markup:
             content.append(_element("text", f"{value:g}", x=LEFT - 6, y=y_of(value) + 4,
                                     text_anchor="end", class_="small"))
         content.append(_element("text", escape(title), x=LEFT + 6, y=top + 14, class_="panel-title"))
-        for key, label, colour, marker in CURVE_SERIES:
+        for label, _, key in SERIES:
             content.extend(_series(config, rows.get(key, []), value_of, x_of, y_of, label,
-                                   colour, marker))
+                                   *SERIES_LOOK[key]))
     bottom = TOP + len(PANELS) * (PANEL_HEIGHT + GAP) - GAP
     for steps in _tick_steps(total):
         content.append(_element("text", _steps_label(steps), x=x_of(steps), y=bottom + 16,
