@@ -9,15 +9,13 @@ from fastapi import FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from ..errors import Conflict, LeagueError, NotFound, field_errors, redact, summary
+from .. import dashboard
+from ..errors import LeagueError, field_errors, summary
 from ..services import leagues
+from .deps import public_error
 from .guard import BodyGuard
-from .routes import evaluations, jobs, matrix, pool, ratings
+from .routes import ensembles, evaluations, jobs, matrix, pool, ratings
 from .settings import Settings, settings_from_env
-
-_STATUS = ((NotFound, status.HTTP_404_NOT_FOUND),
-           (Conflict, status.HTTP_409_CONFLICT),
-           (LeagueError, status.HTTP_400_BAD_REQUEST))
 
 
 def create_app(settings: Settings) -> FastAPI:
@@ -28,16 +26,13 @@ def create_app(settings: Settings) -> FastAPI:
 
     app = FastAPI(title="ARBoids league", version="1", lifespan=lifespan,
                   description="Adversarial league of ARBoids defenders and attackers. GET "
-                  "requests are open; every POST and DELETE needs `Authorization: Bearer <token>`.")
+                  "requests are open; every POST and DELETE needs `Authorization: Bearer <token>`. "
+                  "The web dashboard is at `/`.")
     app.state.settings = settings
-
-    server_root = str(settings.root.resolve())
 
     @app.exception_handler(LeagueError)
     async def league_error(_request: Request, error: LeagueError) -> JSONResponse:
-        code = next(code for kind, code in _STATUS if isinstance(error, kind))
-        # Messages name leagues, not folders; should one slip through, the server's root is hidden.
-        detail = redact(str(error)).replace(server_root, "<root>")
+        code, detail = public_error(error, settings)
         return JSONResponse({"detail": detail}, status_code=code)
 
     @app.exception_handler(RequestValidationError)
@@ -47,8 +42,9 @@ def create_app(settings: Settings) -> FastAPI:
         return JSONResponse({"detail": errors, "message": summary(errors)},
                             status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
 
-    for module in (jobs, pool, ratings, matrix, evaluations):
+    for module in (jobs, pool, ratings, matrix, evaluations, ensembles):
         app.include_router(module.router)
+    dashboard.mount(app)
     app.add_middleware(BodyGuard, settings=settings, routes=app.router.routes)
     return app
 
