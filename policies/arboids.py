@@ -17,6 +17,11 @@ by theta), only the entropy term does, so a_DRL stops learning and theta = 0 abs
 gradient back into them: otherwise the shared trunk, at the actor's rate, moves theta even while
 the adapter itself is held still.
 
+`a_drl: residual` (not the paper's) makes a_DRL = clip(a_Boids + sample): the Gaussian then
+proposes a change to the Boids action, as RP's does, so an untrained ARBoids plays Boids at any
+theta and SAC's entropy term spreads its exploration around the prior, rather than pulling a
+cloned a_DRL off Boids' saturated (+-1) commands. Stored is then (sample, theta).
+
 The adapter's output bias starts at atanh(2 theta_init - 1), so an untrained ARBoids starts
 near the Boids prior (theta ~ theta_init, default 0.1) rather than at an even blend with a
 random residual, as the paper's curves do (ARBoids starts at the Boids success rate).
@@ -73,7 +78,8 @@ class ARBoidsModule(SACModule):
     def policy(self, obs: torch.Tensor, sample: bool, explore: bool,
                features=None) -> tuple[torch.Tensor, torch.Tensor]:
         features = self.pi_encoder(self.features(obs) if features is None else features)
-        a_drl, logp = self.pi.gaussian(features, sample)
+        sampled, logp = self.pi.gaussian(features, sample)
+        a_drl = self.a_drl(obs, sampled)
         if self.settings["theta_detached"]:  # theta's gradient then trains the adapter alone
             theta = self.pi.theta(features.detach(), a_drl.detach(), obs[..., A_BOIDS])
         else:
@@ -81,8 +87,22 @@ class ARBoidsModule(SACModule):
         if explore:
             theta = (theta + self.settings["theta_noise"] * torch.randn_like(theta)).clamp(
                 self.settings["theta_min"], 1.0)
-        return torch.cat([a_drl, theta], -1), logp
+        return torch.cat([sampled, theta], -1), logp
+
+    def a_drl(self, obs: torch.Tensor, sampled: torch.Tensor) -> torch.Tensor:
+        """a_DRL from the Gaussian's sample: the sample itself ("direct", the paper), or the
+        Boids action plus the sample, clipped ("residual": a_DRL then starts at a_Boids)."""
+        if self.settings["a_drl"] == "residual":
+            return (obs[..., A_BOIDS] + sampled).clamp(-1.0, 1.0)
+        return sampled
 
     def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
-        a_drl, theta = stored[..., :2], stored[..., 2:]
+        a_drl, theta = self.a_drl(obs, stored[..., :2]), stored[..., 2:]
         return theta * a_drl + (1.0 - theta) * obs[..., A_BOIDS]
+
+    def prior_sample(self, obs: torch.Tensor, limit: float = 1.0) -> torch.Tensor:
+        """The Gaussian's sample with which this module executes the Boids action at any theta
+        (direct: a_Boids clipped to [-limit, limit]; residual: 0)."""
+        if self.settings["a_drl"] == "residual":
+            return torch.zeros_like(obs[..., A_BOIDS])
+        return obs[..., A_BOIDS].clamp(-limit, limit)

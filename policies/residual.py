@@ -16,3 +16,7 @@ class ResidualModule(SACModule):
 
     def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
         return (stored + obs[..., A_BOIDS]).clamp(-1.0, 1.0)
+
+    def prior_sample(self, obs: torch.Tensor, limit: float = 1.0) -> torch.Tensor:
+        """The stored a_DRL with which RP executes the Boids action: 0."""
+        return torch.zeros_like(obs[..., A_BOIDS])

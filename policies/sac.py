@@ -47,6 +47,7 @@ DEFAULT_MODEL_CONFIG: dict[str, Any] = {
     "theta_min": 0.0,  # ARBoids: lower bound of theta (0: the paper's [0, 1])
     "theta_detached": False,  # ARBoids: theta's gradient reaches the adapter only, not the trunk
     "critic_action": "stored",  # what the critics score: "stored" or "executed"
+    "a_drl": "direct",  # ARBoids: a_DRL is the Gaussian's sample, or a_Boids plus it ("residual")
 }
 
 THRUST_SPACE = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)

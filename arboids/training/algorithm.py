@@ -67,7 +67,7 @@ from arboids.policies.kinds import ROLES, module_spec
 from arboids.policies.sac import SACModule
 
 from .config import TrainingSettings, agility_range
-from .prior import clone_prior, deterministic_a_drl, prior_action
+from .prior import clone_prior, deterministic_a_drl
 from .replay import FlatReplay, replay_rows
 from .runner import BatchedEnvRunner, runner_env_config
 
@@ -181,8 +181,9 @@ class LeagueSACLearner(SACTorchLearner):
         """
         training = self.training_settings()
         obs = batch[Columns.OBS]
-        distance = (deterministic_a_drl(self.module[module_id], obs)
-                    - prior_action(training.defender, obs, training.prior.clone_limit))
+        module = self.module[module_id]
+        distance = (deterministic_a_drl(module, obs)
+                    - module.prior_sample(obs, training.prior.clone_limit))
         return q_curr.detach().abs().mean() * distance.pow(2).sum(-1).mean()
 
     def training_settings(self) -> TrainingSettings:
@@ -308,7 +309,7 @@ class LeagueSAC(SAC):
         if not self.settings.prior.clone_steps or self.side != "defender":
             return
         start_env = self.env_config.model_copy(update={"agility": self.agility_range()})
-        self.prior_fit = clone_prior(self.learner_module(), self.settings.defender, start_env,
+        self.prior_fit = clone_prior(self.learner_module(), start_env,
                                      self.settings.prior, self.settings.seed)
         self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
                                            policies=[self.side], inference_only=True)

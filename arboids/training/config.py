@@ -42,6 +42,9 @@ class ModelSettings(_Section):
                              "theta); 0: the paper's [0, 1].")
     theta_detached: bool = Field(False, description="ARBoids: theta's gradient trains the adapter "
                                  "only, not the shared actor trunk or a_DRL (paper: not said).")
+    a_drl: Literal["direct", "residual"] = Field(
+        "direct", description="ARBoids: a_DRL is the Gaussian's sample (the paper), or a_Boids "
+        "plus the sample, clipped (residual: a_DRL starts at a_Boids, with no clone needed).")
     critic_action: Literal["stored", "executed"] = Field(
         "stored", description="What the critics score: the stored action (ARBoids: (a_DRL, "
         "theta), the paper's critic) or the executed thrust (ARBoids' blend, RP's clipped sum), "

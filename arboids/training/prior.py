@@ -21,22 +21,9 @@ import torch
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from arboids.envs.config import EnvConfig
-from arboids.envs.observations import A_BOIDS
 from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, play
 
 from .config import PriorSettings
-
-CLONED_KINDS = ("arboids", "rp")
-
-
-def prior_action(kind: str, obs: torch.Tensor, limit: float = 1.0) -> torch.Tensor:
-    """The a_DRL with which `kind` executes the Boids action (ARBoids: a_Boids clipped to
-    [-limit, limit], see `PriorSettings.clone_limit`)."""
-    if kind == "arboids":
-        return obs[..., A_BOIDS].clamp(-limit, limit)
-    if kind == "rp":
-        return torch.zeros_like(obs[..., A_BOIDS])
-    raise ValueError(f"{kind!r} has no Boids prior to start from; cloning applies to {CLONED_KINDS}")
 
 
 def prior_states(env: EnvConfig, episodes: int, seed: int) -> np.ndarray:
@@ -48,12 +35,13 @@ def prior_states(env: EnvConfig, episodes: int, seed: int) -> np.ndarray:
 
 
 def deterministic_a_drl(module: RLModule, obs: torch.Tensor) -> torch.Tensor:
-    """a_DRL of the module's inference pass (tanh of the mean), with gradients."""
+    """The stored a_DRL of the module's inference pass (tanh of the mean), with gradients: the
+    Gaussian's sample, which the module's `prior_sample` says how to set for the prior."""
     stored, _ = module.policy(obs, sample=False, explore=False)
     return stored[..., :2]
 
 
-def clone_prior(module: RLModule, kind: str, env: EnvConfig, settings: PriorSettings,
+def clone_prior(module: RLModule, env: EnvConfig, settings: PriorSettings,
                 seed: int) -> dict[str, float]:
     """Fit a_DRL of `module` (in place) to the prior action; returns the fit on held-out states.
 
@@ -69,12 +57,13 @@ def clone_prior(module: RLModule, kind: str, env: EnvConfig, settings: PriorSett
     loss = torch.tensor(float("nan"))
     for _ in range(settings.clone_steps):
         rows = states[torch.randint(0, len(states), (settings.clone_batch,), generator=generator)]
-        target = prior_action(kind, rows, settings.clone_limit)
+        target = module.prior_sample(rows, settings.clone_limit)
         loss = (deterministic_a_drl(module, rows) - target).pow(2).mean()
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
     with torch.no_grad():
-        error = deterministic_a_drl(module, held_out) - prior_action(kind, held_out, settings.clone_limit)
+        error = (deterministic_a_drl(module, held_out)
+                 - module.prior_sample(held_out, settings.clone_limit))
     return {"train_mse": float(loss.detach()), "held_out_mse": float(error.pow(2).mean()),
             "held_out_max_error": float(error.abs().max())}

@@ -178,3 +178,20 @@ def test_critic_action_says_what_the_critics_score(critic_action):
     assert module.qf_encoder.action[0].weight.shape[1] == (2 if critic_action == "executed" else 3)
     same = torch.allclose(q_of(0.2), q_of(0.9))
     assert same == (critic_action == "executed")
+
+
+def test_a_residual_a_drl_starts_at_boids_for_any_theta():
+    """With `a_drl: residual`, a zero sample executes a_Boids whatever theta; the direct a_DRL
+    (the paper's) executes the sample itself at theta = 1."""
+    obs = observations("arboids", 3, batch=8)
+    a_boids = obs[:, A_BOIDS]
+    residual = module_spec("arboids", {**MODEL, "a_drl": "residual"}).build()
+    direct = module_spec("arboids", MODEL).build()
+    for theta in (0.2, 0.7, 1.0):
+        zero = torch.cat([torch.zeros(len(obs), 2), torch.full((len(obs), 1), theta)], -1)
+        torch.testing.assert_close(residual.env_action(obs, zero), a_boids)
+        torch.testing.assert_close(residual.prior_sample(obs), torch.zeros_like(a_boids))
+    one = torch.cat([torch.full((len(obs), 2), 0.5), torch.ones(len(obs), 1)], -1)
+    torch.testing.assert_close(residual.env_action(obs, one), (a_boids + 0.5).clamp(-1, 1))
+    torch.testing.assert_close(direct.env_action(obs, one), torch.full_like(a_boids, 0.5))
+    torch.testing.assert_close(direct.prior_sample(obs, 0.9), a_boids.clamp(-0.9, 0.9))

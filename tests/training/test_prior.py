@@ -24,7 +24,7 @@ def test_a_cloned_a_drl_matches_the_prior_on_states_it_has_not_seen(kind, target
     expected = states[:, A_BOIDS] if target == "a_boids" else torch.zeros(len(states), 2)
     with torch.no_grad():
         before = (deterministic_a_drl(module, states) - expected).abs().mean()
-    fit = clone_prior(module, kind, EnvConfig(), CLONE, seed=0)
+    fit = clone_prior(module, EnvConfig(), CLONE, seed=0)
     with torch.no_grad():
         after = (deterministic_a_drl(module, states) - expected).abs().mean()
     assert after < 0.05 and after < before / 3 and fit["held_out_mse"] < 0.01
