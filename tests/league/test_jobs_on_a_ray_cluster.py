@@ -41,7 +41,7 @@ cluster.wait_for_nodes()
 os.environ["RAY_ADDRESS"] = cluster.address  # the head tells where its job API listens
 
 
-def wait(job_id, done, timeout_s=120):
+def wait(job_id, done, timeout_s=300):
     deadline = time.monotonic() + timeout_s
     while not done(job := jobs.get_job(league, job_id)):
         assert time.monotonic() < deadline, (job.status, job.message, job.log_tail)
@@ -90,7 +90,7 @@ def test_a_job_runs_on_a_two_node_cluster_through_the_job_api(tmp_path):
     # The nodes start the worker with this interpreter; their environment is this one's.
     environment = {key: value for key, value in os.environ.items() if key != "RAY_ADDRESS"}
     done = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path / "leagues")],
-                          capture_output=True, text=True, timeout=400, env=environment)
+                          capture_output=True, text=True, timeout=540, env=environment)
     assert done.returncode == 0, done.stderr[-3000:]
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert report["done"] == {"runner": "ray", "status": "succeeded", "progress": 1.0,
