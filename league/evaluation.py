@@ -1,7 +1,7 @@
 """Cross-play evaluation on Ray: one remote task per (defender, attacker) cell.
 
-Tasks go to whatever cluster `ray.init` reaches (a local instance by default) and are spread
-over its nodes. Results stream back as they finish, so a caller can store each cell at once and
+Tasks go to the cluster at RAY_ADDRESS, else to a local instance (`arboids.ray_connect`), and
+are spread over its nodes. Results stream back as they finish, so a caller can store each cell at once and
 show progress. A cell's episodes are seeded from (seed, defender id, attacker id) only, so the
 same cell gives the same counts on any node, in any order, alongside any other cells.
 """
@@ -18,6 +18,8 @@ import ray
 from arboids.envs.config import EnvConfig
 from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, Controller, OutcomeCounts, play
 from tqdm import tqdm
+
+from arboids.ray_connect import connect_ray
 
 from .domain.cells import MemberId, least_played_first
 from .domain.seeds import derive_seed
@@ -132,9 +134,7 @@ def evaluate_cells(cells: Sequence[CellSpec], episodes: int, seed: int, env_cfg:
                          f"the same seeded episodes twice")
     if not cells:
         return []
-    if not ray.is_initialized():
-        # RAY_ADDRESS if set, else a local instance (no dashboard: nothing here serves jobs)
-        ray.init(include_dashboard=False)
+    connect_ray()  # RAY_ADDRESS if set, else a local instance
     index = {_play_cell.remote(c, episodes, seed, env_cfg, batch): i for i, c in enumerate(cells)}
     results: list[CellResult | None] = [None] * len(cells)
     pending = list(index)

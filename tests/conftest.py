@@ -10,9 +10,9 @@ def ray_local():
     """A local Ray instance shared by the whole test session (2 CPUs, no dashboard)."""
     import ray
 
-    if not ray.is_initialized():
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": {"PYTHONWARNINGS": "ignore"}})
+    from arboids.ray_connect import connect_ray
+
+    connect_ray(num_cpus=2, log_to_driver=False, runtime_env={"env_vars": {"PYTHONWARNINGS": "ignore"}})
     yield ray
     # Shut down once, at the end of the session.
     ray.shutdown()

@@ -132,10 +132,11 @@ def join_resumes(rows: list[dict]) -> list[dict]:
 def seed_summary(rows: list[dict], threshold: float = THRESHOLD) -> dict:
     """One run's entries of the study table (rows from `join_resumes`).
 
-    Besides `summarize`'s peak and first crossing: the mean success over the last third of the
-    run's env steps, the mean over the whole run (the area under the curve against env steps,
-    divided by its length), and how the final evaluation's wins split into captures and
-    time-outs (None when it won nothing).
+    Besides `summarize`'s peak and first crossing: the lowest evaluation (how far below its
+    prior a run falls), the mean success over the last third of the run's env steps and the
+    largest change between consecutive evaluations there (stability), the mean over the whole
+    run (the area under the curve against env steps, divided by its length), and how the final
+    evaluation's wins split into captures and time-outs (None when it won nothing).
     """
     base = summarize(rows, threshold)
     steps = np.array([r["env_steps"] for r in rows])
@@ -143,8 +144,11 @@ def seed_summary(rows: list[dict], threshold: float = THRESHOLD) -> dict:
     span = steps[-1] - steps[0]
     final = rows[-1]
     wins = final["capture"] + final["timeout"]
+    last_third = success[steps >= steps[0] + 2 * span / 3]
     return {"peak": base["peak"], "first_steps": base["first_steps"], "first_min": base["first_min"],
-            "last_third": float(success[steps >= steps[0] + 2 * span / 3].mean()),
+            "lowest": float(success.min()),
+            "last_third": float(last_third.mean()),
+            "last_third_jump": float(np.abs(np.diff(last_third)).max()) if len(last_third) > 1 else 0.0,
             "mean": float(np.trapezoid(success, steps) / span) if span else float(success[0]),
             "capture_share": final["capture"] / wins if wins else None,
             "timeout_share": final["timeout"] / wins if wins else None,
@@ -165,7 +169,9 @@ STUDY_COLUMNS = (
     ("peak", "peak success", "{:.3f}", ""),
     ("first_steps", "first env steps >= {threshold}", "{:,.0f}", "never"),
     ("first_min", "first minutes >= {threshold}", "{:.1f}", "never"),
+    ("lowest", "lowest success", "{:.3f}", ""),
     ("last_third", "mean success, last third", "{:.3f}", ""),
+    ("last_third_jump", "largest jump, last third", "{:.3f}", ""),
     ("mean", "mean success over the run", "{:.3f}", ""),
     ("capture_share", "capture share of final wins", "{:.2f}", "no wins"),
     ("timeout_share", "timeout share of final wins", "{:.2f}", "no wins"),

@@ -20,11 +20,11 @@ import os
 import typing
 from pathlib import Path
 
-import ray
 import yaml
 from ray import tune
 from tqdm import tqdm
 
+from ..ray_connect import connect_ray
 from .config import TrainConfig, TrainingSettings
 from .report import STUDY_FILE, join_resumes, read_curve, seed_summary
 from .train import train
@@ -145,25 +145,14 @@ class _FinishedRuns(tune.Callback):
         self.bar.close()
 
 
-def connect_ray() -> None:
-    """Join the Ray cluster at RAY_ADDRESS, else start a local one on every CPU; reuse an open one."""
-    if ray.is_initialized():
-        return
-    # log_to_driver off: each trial's own progress bar would interleave with the study's.
-    if os.environ.get("RAY_ADDRESS"):
-        ray.init(log_to_driver=False)
-    else:
-        ray.init(address="local", num_cpus=os.cpu_count(), include_dashboard=False,
-                 log_to_driver=False)
-
-
 def _trial_name(trial) -> str:
     return run_name(trial.config["defender"], trial.config["seed"])
 
 
 def run_study(out: Path, plan: dict, concurrent: int | None = None) -> list[str]:
     """Run the plan's trials on Tune (at most `concurrent` at once); returns one line per failure."""
-    connect_ray()
+    # log_to_driver off: each trial's own progress bar would interleave with the study's.
+    connect_ray(num_cpus=os.cpu_count(), log_to_driver=False)
     trainable = tune.with_resources(
         tune.with_parameters(run_trial, base=plan["config"], runs_dir=str(out / RUNS_DIR)), {"cpu": 1})
     tuner = tune.Tuner(

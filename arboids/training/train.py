@@ -25,7 +25,6 @@ import shutil
 import time
 from pathlib import Path
 
-import ray
 import torch
 import yaml
 from ray.rllib.utils.metrics import LEARNER_RESULTS
@@ -35,6 +34,7 @@ from tqdm import tqdm
 from arboids.policies.kinds import SCRIPTED, SIDES
 from arboids.policies.snapshot import CHECKPOINTS_DIR, read_meta, resolve_snapshot, save_snapshot
 
+from ..ray_connect import connect_ray
 from .algorithm import LeagueSAC, build_algorithm
 from .config import TrainConfig, load_config
 from .evaluation import evaluate
@@ -146,8 +146,7 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
     torch.manual_seed(cfg.seed)
-    if not ray.is_initialized():
-        ray.init(include_dashboard=False, log_to_driver=False)
+    connect_ray(log_to_driver=False)
 
     algo = build_trainer(cfg)
     resume = latest_checkpoint(run_dir)
