@@ -2,10 +2,17 @@
 # paper's protocol with a smaller network and batch, learning rates 3e-4, a shorter warm-up,
 # one update per 4 env steps, 64 episodes advanced at once by the batched env runner, and a
 # 60-minute wall-clock bound.
-# - theta starts at 0.9 and is held there for 100k env steps, so that a_DRL learns as a whole
-#   policy first; then it learns with its own, slower optimizer (3e-5), its gradient training
-#   the adapter only. Started near 0, or released early, theta falls to 0 while a_DRL is still
-#   worse than Boids, and theta = 0 absorbs: a_DRL then no longer changes what is executed.
+# - a_DRL is residual: a_Boids plus the Gaussian's sample, clipped. An untrained ARBoids then
+#   plays Boids at any theta (0.52 against Boids' 0.545 at step 0, 3 seeds), so it starts at
+#   its prior, as the paper's does. The paper's direct a_DRL starts as noise, and a clone of it
+#   onto a_Boids falls off the prior once SAC moves it. Of the recipes measured over 3 seeds
+#   this one has the best area under the curve and last third (docs/results.md, issue 12).
+# - theta starts at 0.5, has a floor of 0.2 and learns with its own, slower optimizer (3e-5),
+#   its gradient training the adapter only. Without a floor, theta = 0 absorbs: a_DRL then no
+#   longer changes what is executed. The floor costs nothing, since a_DRL = a_Boids is still
+#   possible.
+# - RP (`defender: rp`) still learns faster and steadier on the same budget: 0.8 by 180k env
+#   steps in 3 of 3 seeds, where this recipe got there in 1 of 3 within 250k.
 # - The formation reward is off (the paper's ablation switch). Under Boids vs APF it is
 #   negative on every step (mean -0.66), and in 39% of visited states the discounted formation
 #   reward still to come is below a collision's -50 (benchmarks/reward_scale.py): colliding
@@ -22,14 +29,15 @@ env:
   formation_reward: false
 model:
   hidden: 128
+  a_drl: residual
   theta_detached: true
-  theta_init: 0.9
+  theta_init: 0.5
+  theta_min: 0.2
 sac:
   actor_lr: 3.0e-4
   critic_lr: 3.0e-4
   alpha_lr: 3.0e-4
   theta_lr: 3.0e-5
-  theta_delay_steps: 100000
   batch_size: 256
   buffer_size: 500000
   warmup_steps: 5000

@@ -1,6 +1,8 @@
 # The 3-seed study of ARBoids, RP and SAC (docs/results.md, issues 8 and 12): exactly
 # quick.yaml's method and settings, on a common budget of 250k env steps per run (no wall-clock
-# limit) with an evaluation every 10k steps (200 fixed-seed episodes at L = 2.0).
+# limit) with an evaluation every 10k steps (200 fixed-seed episodes at L = 2.0). The a_DRL and
+# theta settings apply to ARBoids only. Session 4's study ran the earlier theta recipe
+# (theta from 0.9, held 100k steps, a direct a_DRL).
 #   arboids study configs/study.yaml --seeds 3 --defenders arboids,rp,sac --concurrent 2
 name: study
 seed: 0
@@ -13,14 +15,15 @@ env:
   formation_reward: false
 model:
   hidden: 128
+  a_drl: residual
   theta_detached: true
-  theta_init: 0.9
+  theta_init: 0.5
+  theta_min: 0.2
 sac:
   actor_lr: 0.0003
   critic_lr: 0.0003
   alpha_lr: 0.0003
   theta_lr: 3.0e-05
-  theta_delay_steps: 100000
   batch_size: 256
   buffer_size: 500000
   warmup_steps: 5000
