@@ -159,3 +159,29 @@ def test_a_job_launched_from_the_form_appears_and_its_progress_advances(browser,
     fractions = [float(progress.rstrip("%")) for _, progress in seen]
     assert fractions == sorted(fractions) and fractions[0] < 100, seen
     assert _errors(browser) == []
+
+
+def test_a_running_job_is_cancelled_from_its_row_with_the_token_only(browser, base_url):
+    job = httpx.post(f"{base_url}/jobs", headers={"Authorization": f"Bearer {TOKEN}"},
+                     json={"kind": "matrix", "league": "tiny", "episodes": 1_000_000}).json()
+    row = f'#jobs tr[data-job="{job["id"]}"]'
+    _open(browser, f"{base_url}/ui/tiny")
+    _until(lambda: _text(browser, f"{row} [data-field=status]") == ["running"],
+           timeout_s=JOB_TIMEOUT_S)
+
+    def cancel() -> None:
+        browser.find_element("css selector", f"{row} button.cancel").click()
+
+    browser.execute_script("sessionStorage.clear()")
+    cancel()
+    refused = _until(lambda: browser.find_element("id", "jobs-refused").text)
+    assert refused.startswith("Refused (401)") and "API token" in refused
+    assert httpx.get(f"{base_url}/jobs/{job['id']}").json()["status"] == "running"
+
+    browser.execute_script("sessionStorage.setItem('arboids-api-token', arguments[0])", TOKEN)
+    cancel()
+    # The row may say cancelled (a poll) before the DELETE answers: it waits for the worker.
+    _until(lambda: _text(browser, f"{row} [data-field=status]") == ["cancelled"], timeout_s=30)
+    _until(lambda: not browser.find_element("id", "jobs-refused").is_displayed(), timeout_s=30)
+    assert not browser.find_element("css selector", f"{row} button.cancel").is_displayed()
+    assert httpx.get(f"{base_url}/jobs/{job['id']}").json()["status"] == "cancelled"

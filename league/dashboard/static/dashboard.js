@@ -5,6 +5,7 @@
 
 const TOKEN_KEY = "arboids-api-token";
 const POLL_MS = 1000;
+const ACTIVE = ["queued", "running"];  // a job whose worker still writes its row
 
 // --- the token: asked for once, kept in sessionStorage, sent as the bearer header -----------
 
@@ -139,6 +140,7 @@ function showJob(table, job) {
   row.querySelector("progress").value = job.progress;
   field("message").textContent = job.message;
   field("updated_at").textContent = when(job.updated_at);
+  row.querySelector("button.cancel").hidden = !ACTIVE.includes(job.status);
 }
 
 function setUpJobs() {
@@ -164,11 +166,33 @@ function setUpJobs() {
     // The API lists the newest first; prepending oldest first keeps that order.
     for (const job of jobs.slice().reverse()) showJob(table, job);
     document.getElementById("jobs-empty").hidden = jobs.length > 0;
-    if (jobs.some((job) => job.status === "queued" || job.status === "running")) {
+    if (jobs.some((job) => ACTIVE.includes(job.status))) {
       timer = setTimeout(refresh, POLL_MS);
     }
   }
 
+  // Cancel is a DELETE with the token, like every change; a refusal is said under the table.
+  const refused = document.getElementById("jobs-refused");
+  table.addEventListener("click", async (event) => {
+    const button = event.target.closest("button.cancel");
+    if (button === null) return;
+    const headers = token() === null ? {} : { Authorization: `Bearer ${token()}` };
+    button.disabled = true;
+    let response;
+    try {
+      response = await fetch(`/jobs/${button.closest("tr").dataset.job}`, { method: "DELETE", headers });
+    } catch (error) {
+      response = null;
+      refused.textContent = `Not cancelled: ${error.message}.`;
+    }
+    button.disabled = false;
+    if (response !== null && !response.ok) {
+      refused.textContent = refusal(response.status, await response.json().catch(() => ({})));
+      if (response.status === 401 || response.status === 403) showTokenState();
+    }
+    refused.hidden = response !== null && response.ok;
+    refresh();
+  });
   document.addEventListener("job-launched", refresh);
   refresh();
 }
