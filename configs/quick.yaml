@@ -5,14 +5,18 @@
 # - a_DRL is residual: a_Boids plus the Gaussian's sample, clipped. An untrained ARBoids then
 #   plays Boids at any theta (0.52 against Boids' 0.545 at step 0, 3 seeds), so it starts at
 #   its prior, as the paper's does. The paper's direct a_DRL starts as noise, and a clone of it
-#   onto a_Boids falls off the prior once SAC moves it. Of the recipes measured over 3 seeds
-#   this one has the best area under the curve and last third (docs/results.md, issue 12).
+#   onto a_Boids falls off the prior once SAC moves it.
+# - The critics score the executed thrust (critic_action: executed), so theta's gradient is
+#   dQ/da * (a_DRL - a_Boids): theta rises as the residual gets better than Boids. Scoring the
+#   stored (sample, theta) instead, theta wandered down to its floor.
 # - theta starts at 0.5, has a floor of 0.2 and learns with its own, slower optimizer (3e-5),
 #   its gradient training the adapter only. Without a floor, theta = 0 absorbs: a_DRL then no
 #   longer changes what is executed. The floor costs nothing, since a_DRL = a_Boids is still
 #   possible.
-# - RP (`defender: rp`) still learns faster and steadier on the same budget: 0.8 by 180k env
-#   steps in 3 of 3 seeds, where this recipe got there in 1 of 3 within 250k.
+# - Of the four recipes measured over 3 seeds (docs/results.md, issue 12), this one is best: 0.8
+#   by 180k env steps in 3 of 3 seeds, 0.9 by 211k in 2 of 3, a peak of 0.98. It ties RP
+#   (`defender: rp`), which is steadier: both dip when the curriculum's agility rises (this
+#   recipe down to 0.09-0.2 around 120k steps) and climb again.
 # - The formation reward is off (the paper's ablation switch). Under Boids vs APF it is
 #   negative on every step (mean -0.66), and in 39% of visited states the discounted formation
 #   reward still to come is below a collision's -50 (benchmarks/reward_scale.py): colliding
@@ -30,6 +34,7 @@ env:
 model:
   hidden: 128
   a_drl: residual
+  critic_action: executed
   theta_detached: true
   theta_init: 0.5
   theta_min: 0.2

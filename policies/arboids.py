@@ -100,6 +100,16 @@ class ARBoidsModule(SACModule):
         a_drl, theta = self.a_drl(obs, stored[..., :2]), stored[..., 2:]
         return theta * a_drl + (1.0 - theta) * obs[..., A_BOIDS]
 
+    def critic_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
+        """(a_DRL, theta) as stored (the paper), or the executed blend (`critic_action:
+        executed`), whose gradient reaches a_DRL and theta by the chain rule."""
+        if self.settings["critic_action"] == "executed":
+            return self.env_action(obs, stored)
+        return stored
+
+    def critic_action_dim(self) -> int:
+        return 2 if self.settings["critic_action"] == "executed" else 3
+
     def prior_sample(self, obs: torch.Tensor, limit: float = 1.0) -> torch.Tensor:
         """The Gaussian's sample with which this module executes the Boids action at any theta
         (direct: a_Boids clipped to [-limit, limit]; residual: 0)."""

@@ -46,7 +46,7 @@ DEFAULT_MODEL_CONFIG: dict[str, Any] = {
     "theta_init": 0.1,  # ARBoids: theta of the untrained adapter (bias), near the Boids prior
     "theta_min": 0.0,  # ARBoids: lower bound of theta (0: the paper's [0, 1])
     "theta_detached": False,  # ARBoids: theta's gradient reaches the adapter only, not the trunk
-    "critic_action": "stored",  # what the critics score: "stored" or "executed"
+    "critic_action": "stored",  # ARBoids: what the critics score, "stored" or "executed"
     "a_drl": "direct",  # ARBoids: a_DRL is the Gaussian's sample, or a_Boids plus it ("residual")
 }
 
@@ -69,8 +69,7 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         self.pi_encoder = self.build_encoder(hidden, action_dim=0)
         self.pi = self.build_head(hidden)
         if not self.inference_only:
-            action_dim = (THRUST_SPACE if self.settings["critic_action"] == "executed"
-                          else self.stored_action_space).shape[0]
+            action_dim = self.critic_action_dim()
             self.qf_encoder = self.build_encoder(hidden, action_dim, copies=2)
             self.qf = StackedLinear(hidden, 1, copies=2)
         self.uniform_exploration = False
@@ -97,10 +96,11 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         return stored
 
     def critic_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
-        """The action the critics score (`critic_action` of the model config)."""
-        if self.settings["critic_action"] == "executed":
-            return self.env_action(obs, stored)
+        """The action the critics score: the stored one (ARBoids may choose otherwise)."""
         return stored
+
+    def critic_action_dim(self) -> int:
+        return self.stored_action_space.shape[0]
 
     # ---- RLModule forward passes ------------------------------------------------------------
     def _act(self, obs: torch.Tensor, action: torch.Tensor) -> dict[str, torch.Tensor]:

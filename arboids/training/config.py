@@ -46,9 +46,9 @@ class ModelSettings(_Section):
         "direct", description="ARBoids: a_DRL is the Gaussian's sample (the paper), or a_Boids "
         "plus the sample, clipped (residual: a_DRL starts at a_Boids, with no clone needed).")
     critic_action: Literal["stored", "executed"] = Field(
-        "stored", description="What the critics score: the stored action (ARBoids: (a_DRL, "
-        "theta), the paper's critic) or the executed thrust (ARBoids' blend, RP's clipped sum), "
-        "whose gradient reaches a_DRL and theta by the chain rule. Vanilla SAC: the same.")
+        "stored", description="ARBoids: what the critics score, the stored (a_DRL, theta) "
+        "(the paper's critic) or the executed blend, whose gradient reaches a_DRL and theta by "
+        "the chain rule. RP and SAC always score their stored action.")
 
 
 class SACSettings(_Section):

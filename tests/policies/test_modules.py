@@ -195,3 +195,17 @@ def test_a_residual_a_drl_starts_at_boids_for_any_theta():
     torch.testing.assert_close(residual.env_action(obs, one), (a_boids + 0.5).clamp(-1, 1))
     torch.testing.assert_close(direct.env_action(obs, one), torch.full_like(a_boids, 0.5))
     torch.testing.assert_close(direct.prior_sample(obs, 0.9), a_boids.clamp(-0.9, 0.9))
+
+
+def test_critic_action_is_arboids_only():
+    """RP's critics score its stored residual whatever `critic_action` says."""
+    obs = observations("rp", 3, batch=8)
+    stored = torch.full((len(obs), 2), 0.3)
+    q = {}
+    for setting in ("stored", "executed"):
+        torch.manual_seed(0)
+        module = module_spec("rp", {**MODEL, "critic_action": setting}).build()
+        module.make_target_networks()
+        q[setting] = module.forward_train(
+            {Columns.OBS: obs, Columns.NEXT_OBS: obs, Columns.ACTIONS: stored})["qf_preds"]
+    torch.testing.assert_close(q["stored"], q["executed"])
