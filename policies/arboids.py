@@ -38,7 +38,7 @@ from arboids.envs.observations import A_BOIDS
 from torch import nn
 
 from .networks import DefenderEncoder, SquashedGaussian
-from .sac import SACModule
+from .sac import THRUST_SPACE, SACModule
 
 
 class ARBoidsHead(nn.Module):
@@ -108,7 +108,8 @@ class ARBoidsModule(SACModule):
         return stored
 
     def critic_action_dim(self) -> int:
-        return 2 if self.settings["critic_action"] == "executed" else 3
+        executed = self.settings["critic_action"] == "executed"
+        return (THRUST_SPACE if executed else self.stored_action_space).shape[0]
 
     def prior_sample(self, obs: torch.Tensor, limit: float = 1.0) -> torch.Tensor:
         """The Gaussian's sample with which this module executes the Boids action at any theta
