@@ -85,9 +85,10 @@ class PhaseConfig(_Section):
 class SamplingConfig(_Section):
     """How the learner's opponent is drawn from the other side's frozen pool, per episode."""
 
-    mode: Literal["latest", "uniform", "pfsp", "ensemble"] = Field(
-        "pfsp", description="latest snapshot only, uniform over the pool, PFSP, or a named "
-        "attacker ensemble's mixing weights.")
+    mode: Literal["latest", "uniform", "pfsp", "ensemble", "mixture"] = Field(
+        "pfsp", description="latest snapshot only, uniform over the pool, PFSP, a named "
+        "attacker ensemble's mixing weights, or a mixture of the whole pool in which the "
+        "scripted member holds `scripted_weight` (rebuilt from the pool at each phase start).")
     weighting: Literal["hard", "var"] = Field(
         "hard", description="PFSP weighting: hard (1-p)^k or var p(1-p), p = learner win rate.")
     k: float = Field(2.0, gt=0, le=100, strict=True, description="Exponent of the hard PFSP weighting.")
@@ -95,6 +96,9 @@ class SamplingConfig(_Section):
         100, gt=0, le=MAX_EPISODES, strict=True,
         description="Recent training episodes per opponent behind the win rate p.")
     ensemble: Name | None = Field(None, description="Ensemble name, required by mode=ensemble.")
+    scripted_weight: float = Field(
+        0.5, ge=0, le=1, strict=True, description="mode=mixture: the share of episodes the "
+        "scripted member (APF or Boids) plays; the learned snapshots share the rest equally.")
 
     @model_validator(mode="after")
     def _ensemble_named(self):
@@ -166,7 +170,12 @@ class LeagueConfig(_Section):
         "directory. A postgresql:// URL uses psycopg 3.")
     env: EnvConfig = Field(default_factory=EnvConfig, description="The environment.")
     phases: list[PhaseConfig] = Field(min_length=1, description="Phases, run in order.")
-    sampling: SamplingConfig = Field(default_factory=SamplingConfig)
+    sampling: SamplingConfig = Field(default_factory=SamplingConfig,
+                                     description="How each learner draws its opponents.")
+    defender_sampling: SamplingConfig | None = Field(
+        None, description="How the defender learner draws its attackers, where it differs "
+        "from `sampling` (which then holds for the attacker learner only): e.g. a mixture of "
+        "the attacker pool against PFSP for the attackers.")
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
     init: InitConfig = Field(default_factory=InitConfig,
                              description="Where each learner starts (both optional).")
@@ -182,6 +191,21 @@ class LeagueConfig(_Section):
             raise ValueError("init.defender and training.prior.clone_steps both give the "
                              "defender its start; set one of them")
         return self
+
+    @model_validator(mode="after")
+    def _named_ensemble_trains_defenders(self):
+        # A named ensemble mixes attackers: an attacker learner has no use for it.
+        if self.sampling_for("attacker").mode == "ensemble" and any(
+                phase.side == "attacker" for phase in self.phases):
+            raise ValueError("sampling.mode=ensemble names an attacker ensemble, which only a "
+                             "defender learner can play; give it as defender_sampling")
+        return self
+
+    def sampling_for(self, side: Side) -> SamplingConfig:
+        """How the learner of `side` draws its opponents."""
+        if side == "defender" and self.defender_sampling is not None:
+            return self.defender_sampling
+        return self.sampling
 
     def learner_steps(self, side: Side) -> int:
         """Env steps a learner of `side` takes over the whole league: the span of its

@@ -17,6 +17,8 @@ resumes without losing or duplicating anything:
     3. the learner's fixed-seed evaluations, appended to evaluations.csv (`curves`),
     4. the pool member: files staged and moved, then its row (and the phase's completion).
 On resume the newest checkpoint is restored; steps 3 and 4 are redone for what they lack.
+Steps 3 and 4 (and the exploit probe's snapshot) take the learner's deployed weights,
+`LeagueSAC.policy_module`: the Polyak average when `training.sac.eval_polyak` is set.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from arboids.policies.kinds import other_side
 from tqdm import tqdm
 
 from . import curves
+from .domain.ensembles import pool_mixture
 from .errors import LeagueError, NotFound
 from .services import Progress, ensembles, leagues, matrix, pool, ratings
 from .services.leagues import LeagueHandle
@@ -71,9 +74,15 @@ def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict]
 
     config = league.config
     settings = config.training.model_copy(update={"seed": config.training.seed + seed_offset})
-    sampling = config.sampling
+    sampling = config.sampling_for(side)
     mode = mode or sampling.mode
-    ensemble = ensembles.get_ensemble(league, sampling.ensemble).mixture() if mode == "ensemble" else None
+    ensemble = None
+    if mode == "ensemble":
+        ensemble = ensembles.get_ensemble(league, sampling.ensemble).mixture()
+    elif mode == "mixture":  # an ensemble of the pool as it stands at this phase's start
+        ensemble = pool_mixture({o["name"]: o["path"] is None for o in opponents},
+                                sampling.scripted_weight)
+        mode = "ensemble"
     return build_algorithm(
         settings, env=config.env, side=side,
         total_steps=total_steps or config.learner_steps(side), opponents=opponents,
@@ -147,7 +156,7 @@ def _publish(league: LeagueHandle, algo, side: str, phase_index: int, phase_step
     """Steps 3 and 4 of a snapshot, each skipped where it was done before a crash: the
     fixed-seed evaluations of the learner, then its pool member (before it, not after: a
     completed phase is never run again, so its last evaluations could not be redone)."""
-    curves.record_snapshot_evaluations(league, algo.learner_module(), side, phase_index,
+    curves.record_snapshot_evaluations(league, algo.policy_module(), side, phase_index,
                                        phase_steps, name)
     _register(league, algo, side, phase_index, phase_steps, name, final)
 
@@ -166,7 +175,7 @@ def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
     kind = learner_kind(league, side)
     # A warm-started learner's first snapshot descends from its start.
     parent = pool.latest_snapshot(league, side) or start_member(league, side)
-    module, model = algo.learner_module(), league.config.training.model.model_dump()
+    module, model = algo.policy_module(), league.config.training.model.model_dump()
     pool.register_snapshot(
         league, name=name, side=side, kind=kind,
         write=lambda directory: save_snapshot(module, kind, model, directory,
@@ -306,7 +315,7 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int,
                     progress(min(algo.env_steps / steps, 1.0) * 0.9, f"training the probe: "
                              f"{algo.env_steps:,}/{steps:,} steps")
         shutil.rmtree(probe, ignore_errors=True)
-        save_snapshot(algo.learner_module(), "attacker_sac", league.config.training.model.model_dump(),
+        save_snapshot(algo.policy_module(), "attacker_sac", league.config.training.model.model_dump(),
                       probe, probe_of=defender, env_steps=algo.env_steps)
     finally:
         algo.stop()

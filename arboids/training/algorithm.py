@@ -4,7 +4,8 @@
                            opponents=[{"name": "apf", "kind": "apf", "path": None}])
     algo.train()                      # one RLlib iteration (>= runners.steps_per_iteration env steps)
     algo.env_steps, algo.updates      # the learner's counters (restored with checkpoints)
-    algo.learner_module()             # the learner's module (take snapshots from it)
+    algo.learner_module()             # the learner's module (the weights it trains)
+    algo.policy_module()              # the module to deploy (evaluate and snapshot it)
 
 This is the one training engine: `arboids train` (one defender against a frozen attacker pool,
 by default APF alone) and every league phase (the learner against the other side's pool) build
@@ -22,7 +23,9 @@ episodes at once and hands back flat transitions.
 - the agility curriculum of the learner (its env steps over its `total_steps`, which in a
   league span all of its phases) pushed to the env runner whenever its range changes;
 - wall time split into policy forward, opponent inference, simulator and learner
-  (`algo.seconds`), for the throughput benchmark.
+  (`algo.seconds`), for the throughput benchmark;
+- with `sac.eval_polyak`, a Polyak average of the learner's weights, moved after every
+  iteration (`step`), which `policy_module` deploys in place of the raw weights.
 The learner is RLlib's `SACTorchLearner`, made cheaper per update (`LeagueSACLearner`; every
 change keeps SAC's arithmetic, and the benchmark's ratio shows what each bought): the twin
 critics are one stacked network with one optimizer; one backward pass per update instead of
@@ -32,15 +35,18 @@ after every step, for the trained module only. ARBoids' theta adapter may get it
 optimizer (`sac.theta_lr`, `sac.theta_delay_steps`). The learner runs on a GPU when
 `runners.device` says so (`learner_device`), and takes all the updates of one sample in one
 call, as minibatches (`update_learner`).
-`get_state` / `set_state` add the counters and the replay, and the env runner's state holds its
-episodes in flight and its generators, so a checkpoint written with `save_to_path` resumes the
-run exactly: step count, buffer, weights, optimizers, curriculum and sampling.
+`get_state` / `set_state` add the counters, the replay and the averaged weights, and the env
+runner's state holds its episodes in flight and its generators, so a checkpoint written with
+`save_to_path` resumes the run exactly: step count, buffer, weights, optimizers, curriculum and
+sampling.
 """
 
 from __future__ import annotations
 
+import copy
 import logging
 import time
+from collections.abc import Mapping
 from typing import Literal
 
 import torch
@@ -96,6 +102,15 @@ def learner_device(setting: str, cuda_available: bool | None = None) -> str:
     if setting == "cuda" and not available:
         raise ValueError("runners.device is 'cuda' but torch sees no GPU; use 'auto' or 'cpu'")
     return "cuda" if setting == "cuda" or (setting == "auto" and available) else "cpu"
+
+
+def polyak_update(average: Mapping[str, torch.Tensor], current: Mapping[str, torch.Tensor],
+                  polyak: float) -> None:
+    """In place, for every floating-point tensor of `current` (a state_dict) and its namesake
+    in `average`: average <- polyak * average + (1 - polyak) * current."""
+    pairs = [(average[key], value) for key, value in current.items() if value.is_floating_point()]
+    with torch.no_grad():
+        torch._foreach_lerp_([a for a, _ in pairs], [c for _, c in pairs], 1.0 - polyak)
 
 
 class LeagueSACLearner(SACTorchLearner):
@@ -301,6 +316,7 @@ class LeagueSAC(SAC):
         self._update_debt = 0.0
         self._pushed_runner_settings = None
         self.prior_fit: dict[str, float] = {}
+        self._averaged = None  # `sac.eval_polyak`'s module, made at the first iteration
 
     def start_at_prior(self) -> None:
         """A fresh defender learner's start, when `prior.clone_steps` asks for it: a_DRL cloned
@@ -317,6 +333,27 @@ class LeagueSAC(SAC):
     def learner_module(self):
         """The learner's (full, trained) module."""
         return self.learner_group._learner.module[self.side]
+
+    def policy_module(self):
+        """The module to deploy (evaluate, snapshot, add to a pool): the Polyak average of the
+        learner's weights when `sac.eval_polyak` is set, else the learner's module itself.
+        Before the first iteration the average equals the learner's weights, and this is the
+        learner's module too."""
+        return self.learner_module() if self._averaged is None else self._averaged
+
+    def step(self):
+        """One iteration (`train()`): `training_step` until `runners.steps_per_iteration` env
+        steps, then the Polyak average moves once, so that `eval_polyak` means the same for
+        any `envs_per_runner`."""
+        polyak = self.settings.sac.eval_polyak
+        if polyak and self._averaged is None:
+            # Made here, not in setup: the average then starts from whatever the learner
+            # starts at (a prior clone, a warm start, a restored checkpoint).
+            self._averaged = copy.deepcopy(self.learner_module())
+        result = super().step()
+        if polyak:
+            polyak_update(self._averaged.state_dict(), self.learner_module().state_dict(), polyak)
+        return result
 
     def agility_range(self) -> tuple[float, float]:
         """The curriculum's per-episode agility range at the learner's current step."""
@@ -375,11 +412,13 @@ class LeagueSAC(SAC):
     # ---- checkpoints ------------------------------------------------------------------------
     def get_state(self, *args, **kwargs):
         state = super().get_state(*args, **kwargs)
+        averaged = None if self._averaged is None else {
+            key: value.to("cpu", copy=True) for key, value in self._averaged.state_dict().items()}
         # The process's torch generator drives exploration and the losses' samples: with it
         # (and the env runner's generators, in its own state) a resumed run continues exactly.
         state["arboids"] = {"env_steps": self.env_steps, "updates": self.updates,
                             "update_debt": self._update_debt, "replay": self.replay.get_state(),
-                            "torch_rng": torch.get_rng_state()}
+                            "torch_rng": torch.get_rng_state(), "averaged": averaged}
         return state
 
     def set_state(self, state) -> None:
@@ -391,6 +430,13 @@ class LeagueSAC(SAC):
             self.replay.set_state(ours["replay"])
             torch.set_rng_state(ours["torch_rng"])
             self._pushed_runner_settings = None
+            # None (a checkpoint from before the first iteration, or of a run without the
+            # average): it starts afresh from the restored weights at the next iteration.
+            averaged = ours.get("averaged") if self.settings.sac.eval_polyak else None
+            self._averaged = None
+            if averaged is not None:
+                self._averaged = copy.deepcopy(self.learner_module())
+                self._averaged.load_state_dict(averaged)
 
 
 def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, total_steps: int,

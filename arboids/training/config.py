@@ -66,6 +66,15 @@ class SACSettings(_Section):
                                   "rises linearly from 0 to actor_lr, after actor_delay_steps.")
     gamma: float = Field(0.99, gt=0, le=1, description="Discount.")
     tau: float = Field(0.005, gt=0, le=1, description="Polyak factor of the target critics.")
+    eval_polyak: float = Field(
+        0.0, ge=0, lt=1, description="0: off. Otherwise a Polyak average of the learner's "
+        "weights (all of its module's: actor, theta adapter, critics) is what gets deployed: "
+        "evaluation, best/ and every snapshot (checkpoints', the league pool's) use it, while "
+        "the env runner acts and the learner learns with the raw weights. After every training "
+        "iteration (runners.steps_per_iteration env steps, 1000 by default) avg <- eval_polyak "
+        "* avg + (1 - eval_polyak) * current, so 0.9 averages over about 10k env steps. It "
+        "starts from the learner's weights at its first iteration (after a prior clone, a warm "
+        "start or a restore).")
     batch_size: int = Field(4096, ge=1, description="Transitions per gradient update.")
     buffer_size: int = Field(1_000_000, ge=1, description="Replay capacity in transitions.")
     warmup_steps: int = Field(50_000, ge=0, description="Env steps before learning starts "

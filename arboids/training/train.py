@@ -13,7 +13,10 @@ phase (`algorithm.build_algorithm`).
 An existing run directory is resumed from its latest checkpoint: step count, replay buffer,
 weights, optimizers, curriculum stage and the evaluation schedule continue where they stopped
 (raise `total_steps` to train further). Evaluation happens at step 0 (the untrained policy,
-i.e. roughly its prior) and then every `evaluation.every_steps`.
+i.e. roughly its prior) and then every `evaluation.every_steps`. With `sac.eval_polyak` the
+evaluated and saved defender is the Polyak average of the learner's weights
+(`LeagueSAC.policy_module`), and metrics.csv's `success_rate_raw` is the raw weights' success
+on the same episodes (empty without it).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ PROGRESS_FILE = "progress.json"  # in a checkpoint: the run's wall time, so metr
 BEST_DIR = "best"
 CSV_FIELDS = ["env_steps", "updates", "wall_s", "agility_low", "agility_high", "success_rate",
               "capture", "timeout", "breach", "collision", "passed", "mean_theta", "qf_loss",
-              "policy_loss", "alpha_value"]
+              "policy_loss", "alpha_value", "success_rate_raw"]
 LOSS_KEYS = ("qf_loss", "policy_loss", "alpha_value")
 
 
@@ -81,7 +84,7 @@ def save_checkpoint(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path, wall_s: fl
     directory = run_dir / CHECKPOINTS_DIR / f"step_{algo.env_steps:09d}"
     algo.save_to_path(directory / "algorithm")
     (directory / PROGRESS_FILE).write_text(json.dumps({"wall_s": wall_s}))
-    save_snapshot(algo.learner_module(), cfg.defender, cfg.model.model_dump(),
+    save_snapshot(algo.policy_module(), cfg.defender, cfg.model.model_dump(),
                   directory / "defender", env_steps=algo.env_steps)
     for old in sorted((run_dir / CHECKPOINTS_DIR).glob("step_*"))[:-KEEP_CHECKPOINTS]:
         shutil.rmtree(old)
@@ -98,10 +101,20 @@ def save_best(algo: LeagueSAC, cfg: TrainConfig, run_dir: Path, success_rate: fl
     """Replace run_dir/best/ with the current defender (staged, then renamed into place)."""
     staging = run_dir / f".{BEST_DIR}.staging"
     shutil.rmtree(staging, ignore_errors=True)
-    save_snapshot(algo.learner_module(), cfg.defender, cfg.model.model_dump(), staging,
+    save_snapshot(algo.policy_module(), cfg.defender, cfg.model.model_dump(), staging,
                   env_steps=algo.env_steps, success_rate=success_rate)
     shutil.rmtree(run_dir / BEST_DIR, ignore_errors=True)
     staging.rename(run_dir / BEST_DIR)
+
+
+def evaluate_defender(algo: LeagueSAC, cfg: TrainConfig) -> dict:
+    """`evaluate` of the deployed defender; with `sac.eval_polyak` also `success_rate_raw`, the
+    learner's raw weights on the same episodes, so that one run compares the two."""
+    result = evaluate(algo.policy_module(), cfg.env, cfg.evaluation)
+    if cfg.sac.eval_polyak:
+        result["success_rate_raw"] = evaluate(algo.learner_module(), cfg.env,
+                                              cfg.evaluation)["success_rate"]
+    return result
 
 
 def _losses(result: dict) -> dict:
@@ -114,19 +127,23 @@ class MetricsLog:
 
     def __init__(self, run_dir: Path):
         path = run_dir / "metrics.csv"
-        new = not path.exists()
+        fields = None
+        if path.exists():  # a resumed run keeps its header's columns, even from an older CSV_FIELDS
+            with open(path, newline="") as f:
+                fields = next(csv.reader(f), None)
         self.file = open(path, "a", newline="")
-        self.rows = csv.DictWriter(self.file, CSV_FIELDS)
-        if new:
+        self.rows = csv.DictWriter(self.file, fields or CSV_FIELDS)
+        if not fields:
             self.rows.writeheader()
         self.writer = SummaryWriter(str(run_dir / "tb"))
 
     def write(self, row: dict) -> None:
-        self.rows.writerow({key: row.get(key, "") for key in CSV_FIELDS})
+        self.rows.writerow({key: row.get(key, "") for key in self.rows.fieldnames})
         self.file.flush()
         step = row["env_steps"]
-        for key in ("success_rate", "mean_theta", "agility_low", "agility_high"):
-            if math.isfinite(row[key]):  # mean_theta is NaN for policies without theta
+        for key in ("success_rate", "success_rate_raw", "mean_theta", "agility_low", "agility_high"):
+            # mean_theta is NaN for policies without theta; success_rate_raw needs eval_polyak.
+            if math.isfinite(row.get(key, math.nan)):
                 self.writer.add_scalar(f"charts/{key}", row[key], step)
         for key in LOSS_KEYS:
             if key in row:
@@ -168,7 +185,7 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     while True:
         if algo.env_steps >= next_eval:
             low, high = cfg.agility_range(algo.env_steps)
-            result = evaluate(algo.learner_module(), cfg.env, cfg.evaluation)
+            result = evaluate_defender(algo, cfg)
             log.write({"env_steps": algo.env_steps, "updates": algo.updates,
                        "wall_s": round(time.monotonic() - start, 1), "agility_low": low,
                        "agility_high": high, **result, **losses})

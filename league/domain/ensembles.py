@@ -63,6 +63,24 @@ class Ensemble:
         return dict(zip(self.members, self.weights))
 
 
+def pool_mixture(scripted: Mapping[str, bool], scripted_weight: float) -> dict[str, float]:
+    """Mixing weights over a whole frozen pool, `scripted` mapping each member to whether it is
+    scripted: the scripted members share `scripted_weight` and the learned ones the rest, each
+    group equally. A group that is empty passes its share to the other."""
+    if not scripted:
+        raise ValueError("the pool is empty")
+    if not 0 <= scripted_weight <= 1:
+        raise ValueError(f"scripted_weight must lie in [0, 1], got {scripted_weight!r}")
+    n_scripted = sum(scripted.values())
+    n_learned = len(scripted) - n_scripted
+    if n_learned == 0:
+        scripted_weight = 1.0
+    elif n_scripted == 0:
+        scripted_weight = 0.0
+    return {name: scripted_weight / n_scripted if is_scripted else (1 - scripted_weight) / n_learned
+            for name, is_scripted in scripted.items()}
+
+
 @dataclass(frozen=True)
 class MemberSuccess:
     member_id: str

@@ -121,10 +121,11 @@ def _existing_config(config: LeagueConfig) -> LeagueConfig | None:
 
 def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
     existing = _existing_config(config)
-    if existing is None and config.sampling.mode == "ensemble":
+    named = config.sampling_for("defender")
+    if existing is None and named.mode == "ensemble":
         raise LeagueError(f"sampling.mode=ensemble cannot start a league: its ensemble "
-                          f"{config.sampling.ensemble!r} would mix members of a pool that does "
-                          f"not exist yet; start with another mode (pfsp, uniform or latest)")
+                          f"{named.ensemble!r} would mix members of a pool that does not exist "
+                          f"yet; start with another mode (pfsp, uniform, latest or mixture)")
     warm_starts = {}
     if existing is None:  # the sources are checked before any row is written
         from ..warm_start import check_sources

@@ -35,6 +35,32 @@ def test_the_quick_league_is_small_and_its_training_section_validates():
     assert config.learner_steps("defender") == sum(p.env_steps for p in config.phases if p.side == "defender")
 
 
+def test_the_day_league_is_the_papers_alternation_from_a_trained_start():
+    config = load_league_config(CONFIGS / "league-day.yaml")
+    assert [p.side for p in config.phases] == ["defender", "attacker"] * 2 + ["defender"]
+    assert config.total_env_steps <= 500_000  # sized for under 2 hours on the 2-core box
+    assert config.init.defender is not None and config.training.model.a_drl == "residual"
+
+
+def test_a_defender_sampling_overrides_sampling_for_the_defender_only():
+    config = LeagueConfig.model_validate({**BASE, "defender_sampling": {
+        "mode": "mixture", "scripted_weight": 0.3}})
+    assert config.sampling_for("defender").mode == "mixture"
+    assert config.sampling_for("attacker").mode == "pfsp"
+    assert config.sampling_for("defender").scripted_weight == 0.3
+    assert LeagueConfig.model_validate(BASE).sampling_for("defender").mode == "pfsp"
+
+
+def test_a_named_ensemble_cannot_drive_an_attacker_learner():
+    phases = [{"side": "defender", "env_steps": 10}, {"side": "attacker", "env_steps": 10}]
+    with pytest.raises(ValidationError, match="only a defender learner"):
+        LeagueConfig.model_validate({**BASE, "phases": phases,
+                                     "sampling": {"mode": "ensemble", "ensemble": "mix"}})
+    # As the defender's own sampling it is accepted (the attackers keep `sampling`).
+    LeagueConfig.model_validate({**BASE, "phases": phases,
+                                 "defender_sampling": {"mode": "ensemble", "ensemble": "mix"}})
+
+
 @pytest.mark.parametrize("change, location", [
     ({"colour": "red"}, "colour"),
     ({"phases": [{"side": "referee", "env_steps": 1}]}, "phases.0.side"),
@@ -48,6 +74,8 @@ def test_the_quick_league_is_small_and_its_training_section_validates():
     ({"sampling": {"mode": "best"}}, "sampling.mode"),
     ({"sampling": {"mode": "ensemble"}}, "sampling"),
     ({"sampling": {"weighting": "soft"}}, "sampling.weighting"),
+    ({"defender_sampling": {"mode": "mixture", "scripted_weight": 2}},
+     "defender_sampling.scripted_weight"),
     ({"evaluation": {"episodes_per_cell": -1}}, "evaluation.episodes_per_cell"),
 ])
 def test_a_bad_key_or_value_names_its_field(change, location):

@@ -2,7 +2,12 @@
 
 import pytest
 from arboids.envs.rollout import OutcomeCounts, wilson_interval
-from arboids.league.domain.ensembles import Ensemble, ensemble_report, overfitting_report
+from arboids.league.domain.ensembles import (
+    Ensemble,
+    ensemble_report,
+    overfitting_report,
+    pool_mixture,
+)
 
 
 def counts(successes: int, episodes: int = 100) -> OutcomeCounts:
@@ -89,3 +94,17 @@ def test_opponents_older_than_a_snapshot_were_met_and_younger_ones_are_held_out(
 
     ids = {"apf": 2, "attacker-p1": 4, "attacker-p3": 7}
     assert split_by_age(ids, member_id=5) == (["apf", "attacker-p1"], ["attacker-p3"])
+
+
+def test_a_pool_mixture_gives_the_scripted_member_its_share_and_splits_the_rest():
+    pool = {"apf": True, "a-1": False, "a-2": False, "a-3": False, "a-4": False}
+    assert pool_mixture(pool, 0.5) == {"apf": 0.5, "a-1": 0.125, "a-2": 0.125, "a-3": 0.125,
+                                       "a-4": 0.125}
+    assert pool_mixture(pool, 0.0)["apf"] == 0.0
+    # A pool of only the scripted member, or only learned ones, gets the whole mixture.
+    assert pool_mixture({"apf": True}, 0.2) == {"apf": 1.0}
+    assert pool_mixture({"a-1": False, "a-2": False}, 0.7) == {"a-1": 0.5, "a-2": 0.5}
+    with pytest.raises(ValueError, match="empty"):
+        pool_mixture({}, 0.5)
+    with pytest.raises(ValueError, match="scripted_weight"):
+        pool_mixture(pool, 1.5)

@@ -1,5 +1,6 @@
 """The league manager on tiny budgets: alternation, snapshots, crash and resume."""
 
+import dataclasses
 import hashlib
 import os
 import signal
@@ -208,6 +209,30 @@ def test_a_pointer_outside_the_league_is_refused(ray_local, tmp_path):
     for outside in ("../elsewhere", str(tmp_path), "/etc"):
         with pytest.raises(LeagueError, match="outside"):
             phases.Pointer(outside, 0, 0, "x", {}).checkpoint_path(league)
+
+
+def test_a_mixture_defender_plays_the_whole_attacker_pool_and_the_attacker_keeps_pfsp(
+        two_phase_league):
+    league, _, _ = two_phase_league
+    mixture = league.config.model_copy(update={"defender_sampling": league.config.sampling.model_copy(
+        update={"mode": "mixture", "scripted_weight": 0.25})})
+    handle = dataclasses.replace(league, config=mixture)
+    attackers = [m.name for m in pool.pool(league, "attacker")]
+    assert attackers[0] == "apf" and len(attackers) == 2  # APF and the attacker phase's snapshot
+    drawn = {}
+    for side in ("defender", "attacker"):
+        algo = phases.build_phase_algorithm(handle, side, phases.opponents_of(handle, side),
+                                            seed_offset=0)
+        try:
+            opponents = algo.env_runner.opponents
+            drawn[side] = (opponents.sampler.mode, opponents.summary())
+        finally:
+            algo.stop()
+    mode, summary = drawn["defender"]
+    assert mode == "ensemble"
+    assert {name: row["probability"] for name, row in summary.items()} == {
+        "apf": 0.25, attackers[1]: 0.75}
+    assert drawn["attacker"][0] == "pfsp"  # `sampling` still holds for the attacker learner
 
 
 def test_the_curriculum_runs_across_a_learners_phases(ray_local, tmp_path):

@@ -76,28 +76,33 @@ def test_time_limit_is_bootstrapped_only_when_configured(ray_local, bootstrap):
 
 
 def test_resume_is_exact(ray_local, tmp_path):
-    """A restored algorithm continues as the original did: same samples, same weights."""
-    cfg = tiny(total_steps=2000)
+    """A restored algorithm continues as the original did: same samples, same weights, same
+    averaged weights (`sac.eval_polyak`)."""
+    cfg = tiny(total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5})
     first = engine(cfg)
     try:
         first.train()
         first.save_to_path(tmp_path / "ckpt")
-        steps = first.env_steps
+        steps, saved_average = first.env_steps, weights(first.policy_module())
         first.train()
         expected_weights = weights(first.learner_module())
+        expected_average = weights(first.policy_module())
         expected_rows = {k: v[:len(first.replay)].copy() for k, v in first.replay.data.items()}
         expected = (first.env_steps, first.updates)
     finally:
         first.stop()
+    assert changed(expected_weights, expected_average)
     second = engine(cfg)
     try:
         second.restore_from_path(tmp_path / "ckpt")
         assert second.env_steps == steps
+        assert not changed(saved_average, weights(second.policy_module()))
         second.train()
         assert (second.env_steps, second.updates) == expected
         for key, value in expected_rows.items():
             np.testing.assert_array_equal(second.replay.data[key][:len(second.replay)], value)
         assert not changed(expected_weights, weights(second.learner_module()))
+        assert not changed(expected_average, weights(second.policy_module()))
     finally:
         second.stop()
 

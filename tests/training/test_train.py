@@ -36,6 +36,7 @@ def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path, monke
     assert [int(r["env_steps"]) for r in first] == [0, 500, 1000]
     assert all(0 <= float(r["success_rate"]) <= 1 and 0 <= float(r["mean_theta"]) <= 1 for r in first)
     assert int(first[-1]["updates"]) > 0 and first[-1]["qf_loss"] != ""
+    assert all(r["success_rate_raw"] == "" for r in first)  # sac.eval_polyak is off
     assert any((run_dir / "tb").iterdir())
     checkpoint = run_dir / "checkpoints" / "step_000001000"
     assert (checkpoint / "algorithm").is_dir() and (checkpoint / "defender" / "module.pt").is_file()

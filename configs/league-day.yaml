@@ -1,0 +1,47 @@
+# A league that fits in well under 2 hours on the 2-core box (docs/results.md, "league-day"):
+# the paper's five alternating phases (defender first), warm-started from a trained quick.yaml
+# ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
+#
+# The start is a 250k-step run of quick.yaml's recipe (configs/study.yaml, seed 2):
+#     sed -e 's/^seed: 0/seed: 2/' configs/study.yaml > /tmp/study-s2.yaml
+#     arboids train --config /tmp/study-s2.yaml --out runs/league-init
+#     arboids league start configs/league-day.yaml
+#
+# Attacker phases of 80k steps: a fresh attacker SAC beats APF against a trained defender after
+# 40k (docs/results.md). Defender phases of 100k: the warm-started defender keeps its critics, so
+# it fine-tunes from its first update. The ensemble run of docs/results.md is this file with
+# `name: day-mixture` and the defender_sampling line uncommented.
+name: day
+root: leagues
+env:
+  n_defenders: 3
+  agility: 2.0
+  formation_reward: false   # as in quick.yaml, where it made colliding pay
+phases:
+  - {side: defender, env_steps: 100000, snapshot_every: 20000}
+  - {side: attacker, env_steps: 80000, snapshot_every: 20000}
+  - {side: defender, env_steps: 100000, snapshot_every: 20000}
+  - {side: attacker, env_steps: 80000, snapshot_every: 20000}
+  - {side: defender, env_steps: 100000, snapshot_every: 20000}
+sampling:
+  mode: pfsp
+  weighting: hard
+  k: 2.0
+  window: 100
+# defender_sampling: {mode: mixture, scripted_weight: 0.5}
+evaluation:
+  episodes_per_cell: 100
+  seed: 0
+  batch: 1024
+  snapshot_episodes: 200
+training:
+  # quick.yaml's recipe, so that the start's weights fit and act as they were trained.
+  model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
+          theta_init: 0.5, theta_min: 0.2}
+  sac: {actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4, theta_lr: 3.0e-5,
+        batch_size: 256, buffer_size: 500000, warmup_steps: 5000, warmup_actions: policy,
+        updates_per_step: 0.25, initial_alpha: 0.05}
+  curriculum: {enabled: false}
+  runners: {envs_per_runner: 64, rollout_fragment_length: 1}
+init:
+  defender: runs/league-init
