@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from arboids.envs import EnvConfig
 from arboids.envs.outcomes import Outcome
-from arboids.envs.rollout import wilson_interval, play
+from arboids.envs.rollout import play, wilson_interval
 from arboids.league.evaluation import build_controller
 from arboids.league.services import leagues, pool
 from arboids.policies.snapshot import read_meta, resolve_snapshot
