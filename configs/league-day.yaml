@@ -11,6 +11,10 @@
 # 40k (docs/results.md). Defender phases of 100k: the warm-started defender keeps its critics, so
 # it fine-tunes from its first update. The ensemble run of docs/results.md is this file with
 # `name: day-mixture` and the defender_sampling line uncommented.
+# - Snapshots are Polyak averages of the learner's weights over about 20k env steps
+#   (sac.eval_polyak): on quick.yaml's recipe they swing less and dip less deeply than the raw
+#   weights (docs/results.md). alpha starts at 0.05, near where a trained run ends (0.01), not
+#   at 1.0, which would first pull the warm-started actor towards noise.
 name: day
 root: leagues
 env:
@@ -40,7 +44,7 @@ training:
           theta_init: 0.5, theta_min: 0.2}
   sac: {actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4, theta_lr: 3.0e-5,
         batch_size: 256, buffer_size: 500000, warmup_steps: 5000, warmup_actions: policy,
-        updates_per_step: 0.25, initial_alpha: 0.05}
+        updates_per_step: 0.25, initial_alpha: 0.05, eval_polyak: 0.95}
   curriculum: {enabled: false}
   runners: {envs_per_runner: 64, rollout_fragment_length: 1}
 init:

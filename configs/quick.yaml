@@ -17,6 +17,10 @@
 #   by 180k env steps in 3 of 3 seeds, 0.9 by 211k in 2 of 3, a peak of 0.98. It ties RP
 #   (`defender: rp`), which is steadier: both dip when the curriculum's agility rises (this
 #   recipe down to 0.09-0.2 around 120k steps) and climb again.
+# - Evaluation, best/ and checkpoints' snapshots use a Polyak average of the weights over
+#   about 20k env steps (eval_polyak), while training acts with the latest ones. Over 3 seeds
+#   the average's largest jump in the last third is 0.125 against 0.185, its deepest dip 0.28
+#   against 0.085 and its area under the curve 0.607 against 0.573; it lags by 10-20k steps.
 # - The formation reward is off (the paper's ablation switch). Under Boids vs APF it is
 #   negative on every step (mean -0.66), and in 39% of visited states the discounted formation
 #   reward still to come is below a collision's -50 (benchmarks/reward_scale.py): colliding
@@ -47,6 +51,7 @@ sac:
   buffer_size: 500000
   warmup_steps: 5000
   updates_per_step: 0.25
+  eval_polyak: 0.95   # evaluate and snapshot a Polyak average of the weights (see the header)
 curriculum:
   enabled: true
 evaluation:

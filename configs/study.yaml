@@ -29,6 +29,7 @@ sac:
   buffer_size: 500000
   warmup_steps: 5000
   updates_per_step: 0.25
+  eval_polyak: 0.95   # evaluate and snapshot a Polyak average of the weights (docs/results.md)
 curriculum:
   enabled: true
 evaluation:
