@@ -6,7 +6,9 @@ For each league named: its start (`defender-init`) and its final defender (the n
 snapshot), beside Boids, against
 - APF;
 - "met": that league's own learned attackers, which its defenders trained against;
-- "held out": every other named league's learned attackers, which it never met;
+- "held out": every other named league's learned attackers, which it never met (an attacker
+  with the same weights as one it met is left out: two leagues from the same start and seed
+  are identical until their configs first make a difference);
 - "mixture": APF at half weight and the held-out attackers sharing the other half;
 - "probe": the exploit probes under each league's `probes/` (`arboids league exploit`).
 Every cell plays the same episodes (one seed for all), so two defenders are compared on the
@@ -17,6 +19,7 @@ attacker, so it is their mean), with a Wilson 95% interval.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 from dataclasses import dataclass
@@ -28,7 +31,7 @@ from arboids.envs.outcomes import Outcome
 from arboids.envs.rollout import play, wilson_interval
 from arboids.league.evaluation import build_controller
 from arboids.league.services import leagues, pool
-from arboids.policies.snapshot import read_meta, resolve_snapshot
+from arboids.policies.snapshot import MODULE_FILE, read_meta, resolve_snapshot
 
 SUCCESS = (Outcome.CAPTURE, Outcome.TIMEOUT)
 
@@ -57,6 +60,10 @@ def league_players(directory: Path) -> tuple[list[Player], list[Player], list[Pl
                      str(p.resolve()))
               for p in sorted((league.directory / "probes").glob("*")) if p.is_dir()]
     return [player(m) for m in start + final], attackers, probes
+
+
+def digest(player: Player) -> str:
+    return hashlib.sha256((Path(player.path) / MODULE_FILE).read_bytes()).hexdigest()
 
 
 def successes(env: EnvConfig, defender: Player, attacker: Player, episodes: int,
@@ -110,8 +117,11 @@ def main(argv: list[str] | None = None) -> int:
         row = {a.label: won[(defender.label, a.label)] for a in attackers}
         league = defender.label.split("/")[0] if "/" in defender.label else None
         met = [a.label for a in found.get(league, ([], [], []))[1]]
+        # Leagues that share a start and a seed can be identical up to their first difference:
+        # another league's attacker with the very weights of one met is not held out.
+        seen = {digest(a) for a in found.get(league, ([], [], []))[1]}
         held = [a.label for name, (_, learned, _) in found.items() if name != league
-                for a in learned]
+                for a in learned if digest(a) not in seen]
         probes = [p.label for _, _, ps in found.values() for p in ps]
         mixture = group(row, held)
         report[defender.label] = {
@@ -137,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     for label, entry in report.items():
         held = entry["held_out"]
         worst = "—" if held is None else f"{held['worst_success']:.3f} ({held['worst']})"
-        probes = ", ".join(f"{p.split('probe:')[1]} {v:.3f}" for p, v in entry["probes"].items())
+        probes = ", ".join(f"{p.replace('/probe:', ' probe of ')} {v:.3f}"
+                           for p, v in entry["probes"].items())
         print(f"| {label} | {cell(entry['apf'])} | {cell(entry['met'])} | {cell(held)} | "
               f"{worst} | {cell(entry['mixture'])} | {probes or '—'} |")
     if args.json:
