@@ -2,12 +2,13 @@
 # Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
 # frozen pool, then a 20-episode cross-play matrix and the ratings. The defender starts from the
 # shipped ARBoids (policies/pretrained/arboids-quick: docs/results.md says how it was made and
-# what it scores), so its network settings are quick.yaml's.
+# what it scores), so its model settings are quick.yaml's.
 name: quick
 root: leagues
 env:
   n_defenders: 3
   agility: 2.0
+  formation_reward: false   # as in quick.yaml, which made the shipped defender
 phases:
   - {side: defender, env_steps: 2000, snapshot_every: 1000}
   - {side: attacker, env_steps: 2000, snapshot_every: 1000}
@@ -24,8 +25,9 @@ evaluation:
   batch: 256
 training:
   sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500, updates_per_step: 0.25,
-        actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4}
-  model: {hidden: 128, theta_init: 0.9, theta_detached: true}
+        actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4, theta_lr: 3.0e-5}
+  model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
+          theta_init: 0.5, theta_min: 0.2}
   curriculum: {enabled: false}
 init:
   defender: policies/pretrained/arboids-quick
