@@ -139,8 +139,12 @@ def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
             league = repository.create_league(session=session, name=config.name,
                                               config_hash=config.config_hash())
         elif league.config_hash != config.config_hash():
-            raise Conflict(f"the database already holds a league {config.name!r} with another "
-                           f"config")
+            if existing is None or config.database_url is not None:
+                raise Conflict(f"the database already holds a league {config.name!r} with "
+                               f"another config")
+            # The league's own league.yaml says the same, and its own SQLite file holds no
+            # other league: the hash moved because a newer schema added a defaulted field.
+            league.config_hash = config.config_hash()
         for name, side, kind in SCRIPTED_MEMBERS:
             if repository.get_member(session=session, league_id=league.id, name=name) is None:
                 repository.add_member(session=session, league_id=league.id, name=name,

@@ -57,3 +57,23 @@ def test_reopening_a_league_keeps_its_directory_when_refused(config):
     with pytest.raises(Conflict, match="another config"):
         leagues.create_league(changed)
     assert leagues.list_leagues(config.root) == ["alpha"]
+
+
+def _as_if_made_by_an_older_schema(league) -> None:
+    with league.sessions.begin() as session:
+        repository.get_league(session=session, name=league.name).config_hash = "0" * 16
+
+
+def test_a_league_in_its_own_sqlite_file_reopens_after_the_schema_grew(tmp_path):
+    config = LeagueConfig(name="alpha", root=tmp_path, phases=[{"side": "defender", "env_steps": 100}])
+    _as_if_made_by_an_older_schema(leagues.create_league(config))
+    league = leagues.create_league(config)  # the same league.yaml: starting it again resumes it
+    with league.sessions() as session:
+        assert repository.get_league(session=session, name="alpha").config_hash == config.config_hash()
+
+
+def test_a_named_database_still_refuses_a_row_whose_hash_differs(config):
+    # A named database may hold another directory's league of the same name: never adopted.
+    _as_if_made_by_an_older_schema(leagues.create_league(config))
+    with pytest.raises(Conflict, match="another config"):
+        leagues.create_league(config)
