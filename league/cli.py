@@ -220,10 +220,15 @@ def _print_ratings(public) -> None:
                        f"(mu-3σ {row.ordinal:6.2f})")
     if public.nash is not None:
         typer.echo(f"Nash value (defender success at equilibrium): {public.nash.value:.1%}")
-        for role, scores in (("defender", public.nash.defender_scores),
-                             ("attacker", public.nash.attacker_scores)):
+        for role, mixture, scores in (
+                ("defender", public.nash.defender_mixture, public.nash.defender_scores),
+                ("attacker", public.nash.attacker_mixture, public.nash.attacker_scores)):
+            played = sorted((n for n, w in mixture.items() if w >= 0.005), key=lambda n: -mixture[n])
+            typer.echo(f"  {role} mix: " + ", ".join(f"{n} {mixture[n]:.0%}" for n in played))
+            # Each member's own success against the other side's mix: where the mix is beaten.
             ranked = sorted(scores.items(), key=lambda item: -item[1])
-            typer.echo(f"  {role}s: " + ", ".join(f"{n} {s:.0%}" for n, s in ranked))
+            typer.echo(f"  {role}s against the other side's mix: "
+                       + ", ".join(f"{n} {s:.0%}" for n, s in ranked))
 
 
 @app.command("matrix")

@@ -101,3 +101,18 @@ def test_a_snapshot_with_a_link_is_not_imported(root, tmp_path, linked):
     assert result.exit_code == 2 and f"{linked} is a link" in result.output
     assert "linked" not in [m["name"] for m in json.loads(_run(root, "pool", "--json").output)]
     assert not (root / "alpha" / "snapshots" / "linked").exists()
+
+
+def test_the_nash_view_prints_the_equilibrium_mix_apart_from_each_members_score(capsys):
+    from arboids.league.api.schemas import NashPublic, RatingsPublic
+    from arboids.league.cli import _print_ratings
+
+    nash = NashPublic(value=0.97, defender_mixture={"d-final": 0.6, "boids": 0.0, "d-init": 0.4},
+                      attacker_mixture={"apf": 0.97, "a-1": 0.03},
+                      defender_scores={"d-final": 0.97, "boids": 0.56, "d-init": 0.96},
+                      attacker_scores={"apf": 0.03, "a-1": 0.03}, left_out=[])
+    _print_ratings(RatingsPublic(defender=[], attacker=[], nash=nash))
+    lines = capsys.readouterr().out.splitlines()
+    assert "  defender mix: d-final 60%, d-init 40%" in lines  # boids plays no part in it
+    assert "  defenders against the other side's mix: d-final 97%, d-init 96%, boids 56%" in lines
+    assert "  attacker mix: apf 97%, a-1 3%" in lines
