@@ -112,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {defender.label:34s} vs {attacker.label:40s} "
                   f"{won[(defender.label, attacker.label)].mean():6.1%}", file=sys.stderr)
 
+    digests = {a.label: digest(a) for _, learned, _ in found.values() for a in learned}
     report = {}
     for defender in defenders:
         row = {a.label: won[(defender.label, a.label)] for a in attackers}
@@ -119,9 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         met = [a.label for a in found.get(league, ([], [], []))[1]]
         # Leagues that share a start and a seed can be identical up to their first difference:
         # another league's attacker with the very weights of one met is not held out.
-        seen = {digest(a) for a in found.get(league, ([], [], []))[1]}
+        seen = {digests[label] for label in met}
         held = [a.label for name, (_, learned, _) in found.items() if name != league
-                for a in learned if digest(a) not in seen]
+                for a in learned if digests[a.label] not in seen]
         probes = [p.label for _, _, ps in found.values() for p in ps]
         mixture = group(row, held)
         report[defender.label] = {
