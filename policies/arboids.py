@@ -64,8 +64,8 @@ class ARBoidsHead(nn.Module):
 class ARBoidsModule(SACModule):
     stored_action_space = gym.spaces.Box(np.array([-1, -1, 0], np.float32), np.ones(3, np.float32))
 
-    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
-        return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim, copies=copies)
+    def build_encoder(self, hidden: int, action_dim: int, **options) -> nn.Module:
+        return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim, **options)
 
     def build_head(self, hidden: int) -> nn.Module:
         return ARBoidsHead(hidden, self.settings["log_std_min"], self.settings["log_std_max"],

@@ -10,7 +10,9 @@ with fixed constants, so a snapshot needs no running statistics:
 
 Encoders follow SPEC section 6: s_AT -> FC(H/2); s_Boids -> FC(H/2) (when used); each teammate ->
 one shared FC(H/4), averaged over teammates (zeros when there are none); an optional action
-embedding FC(H/4) for critics; then FC(H) -> FC(H). LeakyReLU throughout. Because teammates
+embedding FC(H/4) for critics; then FC(H) -> FC(H). LeakyReLU throughout. `layer_norm` (the
+critics' option `critic_layer_norm`, not the paper's) normalises the two FC(H) layers' outputs
+before their activation. Because teammates
 are averaged, one set of weights serves any team size n.
 
 The scaling is an encoder's `features(obs)`, kept apart from `forward(features, action)`: SAC's
@@ -82,9 +84,15 @@ class StackedLinear(nn.Module):
         return torch.baddbmm(self.bias, rows, self.weight).reshape(*x.shape[:-1], -1)
 
 
-def _dense(n_in: int, n_out: int, copies: int | None = None) -> nn.Sequential:
+def _dense(n_in: int, n_out: int, copies: int | None = None, norm: bool = False) -> nn.Sequential:
     layer = nn.Linear(n_in, n_out) if copies is None else StackedLinear(n_in, n_out, copies)
+    if norm:  # no affine parameters, so stacked copies need no per-copy weights here
+        return nn.Sequential(layer, nn.LayerNorm(n_out, elementwise_affine=False), nn.LeakyReLU())
     return nn.Sequential(layer, nn.LeakyReLU())
+
+
+def _trunk(width: int, hidden: int, copies: int | None, layer_norm: bool) -> nn.Sequential:
+    return nn.Sequential(_dense(width, hidden, copies, layer_norm), _dense(hidden, hidden, copies, layer_norm))
 
 
 class _Encoder(nn.Module):
@@ -124,7 +132,8 @@ class DefenderEncoder(_Encoder):
 
     features = staticmethod(defender_features)
 
-    def __init__(self, hidden: int, use_boids: bool, action_dim: int = 0, copies: int | None = None):
+    def __init__(self, hidden: int, use_boids: bool, action_dim: int = 0, copies: int | None = None,
+                 layer_norm: bool = False):
         super().__init__(copies)
         self.use_boids = use_boids
         self.s_at = _dense(S_AT_FEATURES, hidden // 2, copies)
@@ -132,7 +141,7 @@ class DefenderEncoder(_Encoder):
         self.teammate = _dense(TEAMMATE_FEATURES, hidden // 4, copies)
         self.action = _dense(action_dim, hidden // 4, copies) if action_dim else None
         width = hidden // 2 * (2 if use_boids else 1) + hidden // 4 * (2 if action_dim else 1)
-        self.trunk = nn.Sequential(_dense(width, hidden, copies), _dense(hidden, hidden, copies))
+        self.trunk = _trunk(width, hidden, copies, layer_norm)
         self.teammate_width = hidden // 4
 
     def observe(self, features: tuple[torch.Tensor, ...]) -> torch.Tensor:
@@ -152,12 +161,13 @@ class AttackerEncoder(_Encoder):
 
     features = staticmethod(attacker_features)
 
-    def __init__(self, hidden: int, action_dim: int = 0, copies: int | None = None):
+    def __init__(self, hidden: int, action_dim: int = 0, copies: int | None = None,
+                 layer_norm: bool = False):
         super().__init__(copies)
         self.obs = _dense(ATTACKER_FEATURES, hidden // 2, copies)
         self.action = _dense(action_dim, hidden // 4, copies) if action_dim else None
         width = hidden // 2 + (hidden // 4 if action_dim else 0)
-        self.trunk = nn.Sequential(_dense(width, hidden, copies), _dense(hidden, hidden, copies))
+        self.trunk = _trunk(width, hidden, copies, layer_norm)
 
     def observe(self, features: torch.Tensor) -> torch.Tensor:
         return self.obs(self.spread(features))

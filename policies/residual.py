@@ -11,8 +11,8 @@ from .sac import SACModule
 
 
 class ResidualModule(SACModule):
-    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
-        return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim, copies=copies)
+    def build_encoder(self, hidden: int, action_dim: int, **options) -> nn.Module:
+        return DefenderEncoder(hidden, use_boids=True, action_dim=action_dim, **options)
 
     def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
         return (stored + obs[..., A_BOIDS]).clamp(-1.0, 1.0)

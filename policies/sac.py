@@ -48,6 +48,7 @@ DEFAULT_MODEL_CONFIG: dict[str, Any] = {
     "theta_detached": False,  # ARBoids: theta's gradient reaches the adapter only, not the trunk
     "critic_action": "stored",  # ARBoids: what the critics score, "stored" or "executed"
     "a_drl": "direct",  # ARBoids: a_DRL is the Gaussian's sample, or a_Boids plus it ("residual")
+    "critic_layer_norm": False,  # LayerNorm in the critics' trunk (not the paper's)
 }
 
 THRUST_SPACE = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -70,13 +71,15 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         self.pi = self.build_head(hidden)
         if not self.inference_only:
             action_dim = self.critic_action_dim()
-            self.qf_encoder = self.build_encoder(hidden, action_dim, copies=2)
+            self.qf_encoder = self.build_encoder(hidden, action_dim, copies=2,
+                                                 layer_norm=self.settings["critic_layer_norm"])
             self.qf = StackedLinear(hidden, 1, copies=2)
         self.uniform_exploration = False
 
     # ---- what subclasses vary ---------------------------------------------------------------
-    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
-        """The actor's encoder (action_dim 0), or the twin critics' (copies=2)."""
+    def build_encoder(self, hidden: int, action_dim: int, **options) -> nn.Module:
+        """The actor's encoder (action_dim 0), or the twin critics' (options: copies=2 and
+        layer_norm), passed on to `networks.DefenderEncoder` or `networks.AttackerEncoder`."""
         raise NotImplementedError
 
     def build_head(self, hidden: int) -> nn.Module:
@@ -188,12 +191,12 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
 class VanillaSACModule(SACModule):
     """Defender SAC without the Boids prior: state is s_AT and teammates, action is a_DRL."""
 
-    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
-        return DefenderEncoder(hidden, use_boids=False, action_dim=action_dim, copies=copies)
+    def build_encoder(self, hidden: int, action_dim: int, **options) -> nn.Module:
+        return DefenderEncoder(hidden, use_boids=False, action_dim=action_dim, **options)
 
 
 class AttackerSACModule(SACModule):
     """Attacker SAC on the attacker's row (the privileged a_APF entries are ignored)."""
 
-    def build_encoder(self, hidden: int, action_dim: int, copies: int | None = None) -> nn.Module:
-        return AttackerEncoder(hidden, action_dim=action_dim, copies=copies)
+    def build_encoder(self, hidden: int, action_dim: int, **options) -> nn.Module:
+        return AttackerEncoder(hidden, action_dim=action_dim, **options)

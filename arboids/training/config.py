@@ -49,6 +49,9 @@ class ModelSettings(_Section):
         "stored", description="ARBoids: what the critics score, the stored (a_DRL, theta) "
         "(the paper's critic) or the executed blend, whose gradient reaches a_DRL and theta by "
         "the chain rule. RP and SAC always score their stored action.")
+    critic_layer_norm: bool = Field(
+        False, description="LayerNorm (no affine weights) after each of the critics' two FC(H) "
+        "layers, before the activation: a common remedy for Q-value drift (not the paper's).")
 
 
 class SACSettings(_Section):

@@ -6,7 +6,7 @@ import torch
 from arboids.envs import core
 from arboids.envs.config import EnvConfig
 from arboids.envs.observations import A_APF, A_BOIDS
-from arboids.policies.kinds import MODULES, SIDES, module_spec
+from arboids.policies.kinds import MODULES, SCRIPTED, SIDES, module_spec
 from ray.rllib.core.columns import Columns
 
 MODEL = {"hidden": 32}
@@ -209,3 +209,29 @@ def test_critic_action_is_arboids_only():
         q[setting] = module.forward_train(
             {Columns.OBS: obs, Columns.NEXT_OBS: obs, Columns.ACTIONS: stored})["qf_preds"]
     torch.testing.assert_close(q["stored"], q["executed"])
+
+
+@pytest.mark.parametrize("kind", sorted(set(MODULES) - set(SCRIPTED)))
+def test_critic_layer_norm_normalises_the_critics_trunk_only(kind):
+    """With the switch, each critic's two FC(H) outputs have zero mean and unit variance per
+    row before the activation; the actor and the switch-off critics have no LayerNorm."""
+    obs = observations(kind, 3, batch=8)
+    modules = {on: module_spec(kind, {**MODEL, "critic_layer_norm": on}).build() for on in (False, True)}
+    for on, module in modules.items():
+        norms = [m for m in module.qf_encoder.trunk.modules() if isinstance(m, torch.nn.LayerNorm)]
+        assert len(norms) == (2 if on else 0)
+        assert not any(isinstance(m, torch.nn.LayerNorm) for m in module.pi_encoder.modules())
+    module = modules[True]
+    seen = []
+    hooks = [layer[1].register_forward_hook(lambda _m, _i, out: seen.append(out))
+             for layer in module.qf_encoder.trunk]
+    stored = module.forward_exploration({Columns.OBS: obs})[Columns.ACTIONS]
+    module.make_target_networks()
+    module.forward_train({Columns.OBS: obs, Columns.NEXT_OBS: obs, Columns.ACTIONS: stored})
+    for hook in hooks:
+        hook.remove()
+    assert seen and all(out.shape[0] == 2 for out in seen)  # both twins
+    for out in seen:
+        torch.testing.assert_close(out.mean(-1), torch.zeros_like(out.mean(-1)), atol=1e-5, rtol=0)
+        torch.testing.assert_close(out.var(-1, unbiased=False), torch.ones_like(out.mean(-1)),
+                                   atol=1e-3, rtol=0)
