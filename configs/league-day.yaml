@@ -2,8 +2,10 @@
 # the paper's five alternating phases (defender first), warm-started from a trained quick.yaml
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
-# The start is a 250k-step run of quick.yaml's recipe (configs/study.yaml, seed 2):
-#     sed -e 's/^seed: 0/seed: 2/' configs/study.yaml > /tmp/study-s2.yaml
+# The start is a 250k-step run of quick.yaml's recipe as it was before the critics' LayerNorm
+# (configs/study.yaml, seed 2, critic_layer_norm off; the league results were measured so):
+#     sed -e 's/^seed: 0/seed: 2/' -e 's/critic_layer_norm: true/critic_layer_norm: false/' \
+#         configs/study.yaml > /tmp/study-s2.yaml
 #     arboids train --config /tmp/study-s2.yaml --out runs/league-init
 #     arboids league start configs/league-day.yaml
 #

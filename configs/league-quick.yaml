@@ -2,7 +2,8 @@
 # Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
 # frozen pool, then a 20-episode cross-play matrix and the ratings. The defender starts from the
 # shipped ARBoids (policies/pretrained/arboids-quick: docs/results.md says how it was made and
-# what it scores), so its model settings are quick.yaml's.
+# what it scores), so its model settings are those it was trained with: quick.yaml's, without
+# the critics' LayerNorm (added after it was made).
 name: quick
 root: leagues
 env:

@@ -13,14 +13,17 @@
 #   its gradient training the adapter only. Without a floor, theta = 0 absorbs: a_DRL then no
 #   longer changes what is executed. The floor costs nothing, since a_DRL = a_Boids is still
 #   possible.
-# - Of the four recipes measured over 3 seeds (docs/results.md, issue 12), this one is best: 0.8
-#   by 180k env steps in 3 of 3 seeds, 0.9 by 211k in 2 of 3, a peak of 0.98. It ties RP
-#   (`defender: rp`), which is steadier: both dip when the curriculum's agility rises (this
-#   recipe down to 0.09-0.2 around 120k steps) and climb again.
+# - The critics normalise their two FC(H) layers (critic_layer_norm, not the paper's). Over 3
+#   seeds (docs/results.md, issue 12) this turned the recipe's mid-run collapse into a steady
+#   climb: lowest evaluation 0.49 against 0.28 (Boids: 0.545), largest jump over the
+#   last third 0.055 against 0.125, first 0.8 at 130k env steps against 190k, peak 0.96, area
+#   under the curve 0.70 against 0.61.
 # - Evaluation, best/ and checkpoints' snapshots use a Polyak average of the weights over
-#   about 20k env steps (eval_polyak), while training acts with the latest ones. Over 3 seeds
-#   the average's largest jump in the last third is 0.125 against 0.185, its deepest dip 0.28
-#   against 0.085 and its area under the curve 0.607 against 0.573; it lags by 10-20k steps.
+#   about 20k env steps (eval_polyak), while training acts with the latest ones; it is the
+#   average that stays steady (the latest weights still dip, to 0.16-0.34).
+# - The recipe, of four measured over 3 seeds: a residual a_DRL, critics on the executed
+#   thrust, theta from 0.5 with a floor of 0.2 (the bullets above). RP (`defender: rp`) is its
+#   closest rival (docs/results.md gives the order).
 # - The formation reward is off (the paper's ablation switch). Under Boids vs APF it is
 #   negative on every step (mean -0.66), and in 39% of visited states the discounted formation
 #   reward still to come is below a collision's -50 (benchmarks/reward_scale.py): colliding
@@ -42,6 +45,7 @@ model:
   theta_detached: true
   theta_init: 0.5
   theta_min: 0.2
+  critic_layer_norm: true   # steadier learning (see the header)
 sac:
   actor_lr: 3.0e-4
   critic_lr: 3.0e-4
