@@ -1,8 +1,9 @@
 # The 3-seed study of ARBoids, RP and SAC (docs/results.md, issues 8 and 12): exactly
 # quick.yaml's method and settings, on a common budget of 250k env steps per run (no wall-clock
 # limit) with an evaluation every 10k steps (200 fixed-seed episodes at L = 2.0). The a_DRL,
-# critic_action and theta settings apply to ARBoids only; critic_layer_norm to every policy. Session 4's study ran the earlier theta recipe
-# (theta from 0.9, held 100k steps, a direct a_DRL).
+# critic_action and theta settings apply to ARBoids only; critic_layer_norm to every policy.
+# Session 4's study ran the earlier theta recipe (theta from 0.9, held 100k steps, a direct
+# a_DRL).
 #   arboids study configs/study.yaml --seeds 3 --defenders arboids,rp,sac --concurrent 2
 name: study
 seed: 0
