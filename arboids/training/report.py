@@ -14,7 +14,9 @@ checkpoint or run directory) it prints the success rate against APF for L_agi = 
 --study OUT regenerates the report of a multi-seed study (`arboids study`, whose runs lie in
 OUT/runs/) without Ray: per defender kind, the median success curve over seeds with its min-max
 band (OUT/curves.png) and a table of median [min, max] over seeds (printed, OUT/summary.md,
-and the "summary" of OUT/study.json).
+and the "summary" of OUT/study.json). Given several times, --study A --study B ... prints one
+table over every study's defenders, named STUDY/defender (and with --figure, one plot), for
+studies evaluated on the same episodes; it writes nothing into them.
 """
 
 from __future__ import annotations
@@ -237,12 +239,10 @@ def plot_study(curves: dict[str, list[list[dict]]], boids: float, path: Path) ->
     plt.close(fig)
 
 
-def report_study(out: Path) -> str:
-    """Write OUT/curves.png, OUT/summary.md and OUT/study.json's summary; returns the table.
-
-    Reads the grid from OUT/study.json and each run's metrics.csv; a run that has not
-    evaluated yet (not started, or failed early) is left out of the figure and the table.
-    """
+def load_study(out: Path) -> tuple[TrainConfig, dict, dict[str, list[list[dict]]]]:
+    """(config, study.json, curves per defender) of an `arboids study` OUT; each run's
+    `summary` is filled in. A run that has not evaluated yet (not started, or failed early) is
+    left out of the curves."""
     out = Path(out)
     study = json.loads((out / STUDY_FILE).read_text())
     cfg = TrainConfig.model_validate(study["config"])
@@ -253,18 +253,59 @@ def report_study(out: Path) -> str:
         run["summary"] = seed_summary(rows) if rows else None
         if rows:
             curves.setdefault(run["defender"], []).append(rows)
+    return cfg, study, curves
+
+
+def _table(cfg: TrainConfig, title: str, curves: dict[str, list[list[dict]]]) -> tuple[str, dict, float]:
     # Boids on the runs' own evaluation episodes: their env at the evaluation agility and seed.
     boids = boids_success(cfg.env.model_copy(update={"agility": cfg.evaluation.agility}),
                           cfg.evaluation.episodes, cfg.evaluation.seed)
     summary = study_summary(curves)
-    table = (f"Study {out.name}: success vs APF at L = {cfg.evaluation.agility} "
+    table = (f"{title}: success vs APF at L = {cfg.evaluation.agility} "
              f"({cfg.evaluation.episodes} episodes), Boids {boids:.3f}; "
              f"each cell is the median [min, max] over seeds.\n\n" + study_table(summary))
+    return table, summary, boids
+
+
+def report_study(out: Path) -> str:
+    """Write OUT/curves.png, OUT/summary.md and OUT/study.json's summary; returns the table."""
+    out = Path(out)
+    cfg, study, curves = load_study(out)
+    table, summary, boids = _table(cfg, f"Study {out.name}", curves)
     (out / "summary.md").write_text(table + "\n")
     if curves:
         plot_study(curves, boids, out / "curves.png")
     study.update(threshold=THRESHOLD, boids=boids, summary=summary)
     (out / STUDY_FILE).write_text(json.dumps(study, indent=2) + "\n")
+    return table
+
+
+# Env fields that shape only the training rewards (and `agility`, which the evaluation sets):
+# studies that differ in them still evaluate on the same episodes.
+_REWARD_ONLY = {"formation_reward", "attacker_range_weight", "agility"}
+
+
+def _evaluated_on(cfg: TrainConfig) -> tuple:
+    return cfg.evaluation, cfg.env.model_dump(exclude=_REWARD_ONLY)
+
+
+def compare_studies(outs: list[Path], figure: Path | None = None) -> str:
+    """One table (and, with `figure`, one plot) over several studies' defenders, each named
+    `STUDY/defender`. The studies must share their evaluation (env, agility, episodes, seed),
+    or their curves would not be on the same episodes. Writes nothing into the studies."""
+    loaded = [(Path(out).name, *load_study(out)) for out in outs]
+    names = [name for name, *_ in loaded]
+    if len(set(names)) != len(names):
+        raise ValueError(f"--study folders must have different names, got {names}")
+    first = loaded[0][1]
+    for name, cfg, _, _ in loaded[1:]:
+        if _evaluated_on(cfg) != _evaluated_on(first):
+            raise ValueError(f"study {name} evaluates on other episodes than {loaded[0][0]} "
+                             "(its env or evaluation settings differ)")
+    curves = {f"{name}/{kind}": runs for name, _, _, by_kind in loaded for kind, runs in by_kind.items()}
+    table, _, boids = _table(first, "Studies " + ", ".join(names), curves)
+    if figure is not None and curves:
+        plot_study(curves, boids, figure)
     return table
 
 
@@ -277,12 +318,21 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=12345)
     parser.add_argument("--figure", type=Path)
-    parser.add_argument("--study", type=Path, help="OUT of `arboids study`: regenerate its report")
+    parser.add_argument("--study", type=Path, action="append", default=[],
+                        help="OUT of `arboids study`: regenerate its report; given several "
+                        "times, one table over all of them (and --figure: one plot)")
     args = parser.parse_args()
     if args.study:
-        if not (args.study / STUDY_FILE).is_file():
-            raise SystemExit(f"--study {args.study}: no {STUDY_FILE} there")
-        print(report_study(args.study))
+        for out in args.study:
+            if not (out / STUDY_FILE).is_file():
+                raise SystemExit(f"--study {out}: no {STUDY_FILE} there")
+        if len(args.study) == 1:
+            print(report_study(args.study[0]))
+            return
+        try:
+            print(compare_studies(args.study, args.figure))
+        except ValueError as error:
+            raise SystemExit(str(error)) from None
         return
     runs = dict(_named(item, "--run") for item in args.run)
     curves = {name: read_curve(Path(run)) for name, run in runs.items()}

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from arboids.cli import app
 from arboids.training.config import TrainConfig
-from arboids.training.report import join_resumes, report_study
+from arboids.training.report import compare_studies, join_resumes, report_study
 from arboids.training.study import plan_study, prepare_out
 
 # The smallest study run: two evaluations after step 0, a few seconds of training each.
@@ -162,3 +162,28 @@ def test_a_missing_or_bad_config_is_refused(tmp_path):
     bad.write_text(yaml.safe_dump({"sac": {"gamma": 7}}))
     refused = CliRunner().invoke(app, ["study", str(bad)])
     assert refused.exit_code == 2 and "sac.gamma" in refused.output and "Traceback" not in refused.output
+
+
+def fake_study(path, config=CONFIG, kinds=("arboids", "sac")):
+    out = prepare_out(path, plan_study(TrainConfig(**config), list(kinds), 3, None))
+    for kind in kinds:
+        for seed, fake in enumerate(FAKE[kind]):
+            write_metrics(out / "runs" / f"{kind}-s{seed}", fake_rows(*fake))
+    return out
+
+
+def test_studies_compare_in_one_table_and_plot_when_they_share_their_evaluation(tmp_path):
+    plain = fake_study(tmp_path / "plain", kinds=("arboids",))
+    shaped = fake_study(tmp_path / "shaped", {**CONFIG, "env": {"formation_reward": False}})
+    table = compare_studies([plain, shaped], tmp_path / "both.png")
+    assert "| plain/arboids | 3 | 0.900 [0.600, 1.000] |" in table
+    assert "| shaped/arboids | 3 | 0.900 [0.600, 1.000] |" in table
+    assert "| shaped/sac | 3 | 0.900 [0.850, 1.000] |" in table
+    assert (tmp_path / "both.png").stat().st_size > 0
+    assert not (plain / "summary.md").exists()  # nothing written into the studies
+
+    other = fake_study(tmp_path / "other", {**CONFIG, "evaluation": {"every_steps": 150, "episodes": 8}})
+    with pytest.raises(ValueError, match="other episodes"):
+        compare_studies([plain, other])
+    with pytest.raises(ValueError, match="different names"):
+        compare_studies([plain, plain])
