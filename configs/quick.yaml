@@ -22,8 +22,10 @@
 #   about 20k env steps (eval_polyak), while training acts with the latest ones; it is the
 #   average that stays steady (the latest weights still dip, to 0.16-0.34).
 # - The recipe, of four measured over 3 seeds: a residual a_DRL, critics on the executed
-#   thrust, theta from 0.5 with a floor of 0.2 (the bullets above). RP (`defender: rp`) is its
-#   closest rival (docs/results.md gives the order).
+#   thrust, theta from 0.5 with a floor of 0.2 (the bullets above). With the same critics and
+#   3 seeds each, ARBoids leads RP and SAC on the area under the curve (0.70 / 0.64 / 0.32, no
+#   overlap between the seeds' ranges) and reaches 0.8 first (130k env steps against 186k for
+#   RP); SAC peaks as high but collapses mid-run.
 # - The formation reward is off (the paper's ablation switch). Under Boids vs APF it is
 #   negative on every step (mean -0.66), and in 39% of visited states the discounted formation
 #   reward still to come is below a collision's -50 (benchmarks/reward_scale.py): colliding
