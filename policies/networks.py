@@ -10,10 +10,10 @@ with fixed constants, so a snapshot needs no running statistics:
 
 Encoders follow SPEC section 6: s_AT -> FC(H/2); s_Boids -> FC(H/2) (when used); each teammate ->
 one shared FC(H/4), averaged over teammates (zeros when there are none); an optional action
-embedding FC(H/4) for critics; then FC(H) -> FC(H). LeakyReLU throughout. `layer_norm` (the
-critics' option `critic_layer_norm`, not the paper's) normalises the two FC(H) layers' outputs
-before their activation. Because teammates
-are averaged, one set of weights serves any team size n.
+embedding FC(H/4) for critics; then FC(H) -> FC(H). LeakyReLU throughout. Because teammates
+are averaged, one set of weights serves any team size n. `layer_norm` (the critics' option
+`critic_layer_norm`, not the paper's) normalises the two FC(H) layers' outputs before their
+activation.
 
 The scaling is an encoder's `features(obs)`, kept apart from `forward(features, action)`: SAC's
 update runs eight encoder passes over two observation batches, and computes the features of
@@ -92,7 +92,8 @@ def _dense(n_in: int, n_out: int, copies: int | None = None, norm: bool = False)
 
 
 def _trunk(width: int, hidden: int, copies: int | None, layer_norm: bool) -> nn.Sequential:
-    return nn.Sequential(_dense(width, hidden, copies, layer_norm), _dense(hidden, hidden, copies, layer_norm))
+    return nn.Sequential(_dense(width, hidden, copies, layer_norm),
+                         _dense(hidden, hidden, copies, layer_norm))
 
 
 class _Encoder(nn.Module):

@@ -45,16 +45,20 @@ def fake_rows(step, seconds, successes, final):
     return rows
 
 
+def fake_study(path, config=CONFIG, kinds=("arboids", "sac")):
+    out = prepare_out(path, plan_study(TrainConfig(**config), list(kinds), 3, None))
+    for kind in kinds:
+        for seed, fake in enumerate(FAKE[kind]):
+            write_metrics(out / "runs" / f"{kind}-s{seed}", fake_rows(*fake))
+    return out
+
+
 def spread(median, low, high, n=3):
     return {"median": pytest.approx(median), "min": pytest.approx(low), "max": pytest.approx(high), "n": n}
 
 
 def test_report_aggregates_seeds_per_kind(tmp_path):
-    out = prepare_out(tmp_path / "study", plan_study(TrainConfig(**CONFIG), list(FAKE), 3, None))
-    for kind, seeds in FAKE.items():
-        for seed, fake in enumerate(seeds):
-            write_metrics(out / "runs" / f"{kind}-s{seed}", fake_rows(*fake))
-
+    out = fake_study(tmp_path / "study")
     table = report_study(out)
     summary = json.loads((out / "study.json").read_text())["summary"]
 
@@ -162,14 +166,6 @@ def test_a_missing_or_bad_config_is_refused(tmp_path):
     bad.write_text(yaml.safe_dump({"sac": {"gamma": 7}}))
     refused = CliRunner().invoke(app, ["study", str(bad)])
     assert refused.exit_code == 2 and "sac.gamma" in refused.output and "Traceback" not in refused.output
-
-
-def fake_study(path, config=CONFIG, kinds=("arboids", "sac")):
-    out = prepare_out(path, plan_study(TrainConfig(**config), list(kinds), 3, None))
-    for kind in kinds:
-        for seed, fake in enumerate(FAKE[kind]):
-            write_metrics(out / "runs" / f"{kind}-s{seed}", fake_rows(*fake))
-    return out
 
 
 def test_studies_compare_in_one_table_and_plot_when_they_share_their_evaluation(tmp_path):
