@@ -42,3 +42,7 @@ checkpoint_every_steps: 25000
 runners:
   envs_per_runner: 64
   rollout_fragment_length: 1
+  # One thread per update, so that each trial reserves one CPU and two trials share the 2-core
+  # box: twice the runs at once, where two threads would make one run ~1.3x faster. The
+  # arithmetic is the same either way (docs/benchmarks.md).
+  update_threads: 1

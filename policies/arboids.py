@@ -75,10 +75,13 @@ class ARBoidsModule(SACModule):
         """The adapter's weights (the learner may give them their own optimizer)."""
         return [*self.pi.adapter_in.parameters(), *self.pi.adapter_out.parameters()]
 
-    def policy(self, obs: torch.Tensor, sample: bool, explore: bool,
-               features=None) -> tuple[torch.Tensor, torch.Tensor]:
+    def gaussian(self) -> SquashedGaussian:
+        return self.pi.gaussian
+
+    def policy(self, obs: torch.Tensor, sample: bool, explore: bool, features=None,
+               noise: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         features = self.pi_encoder(self.features(obs) if features is None else features)
-        sampled, logp = self.pi.gaussian(features, sample)
+        sampled, logp = self.pi.gaussian(features, sample, noise)
         a_drl = self.a_drl(obs, sampled)
         if self.settings["theta_detached"]:  # theta's gradient then trains the adapter alone
             theta = self.pi.theta(features.detach(), a_drl.detach(), obs[..., A_BOIDS])

@@ -18,11 +18,19 @@ activation.
 The scaling is an encoder's `features(obs)`, kept apart from `forward(features, action)`: SAC's
 update runs eight encoder passes over two observation batches, and computes the features of
 each batch once.
+
+`constant_weights()` makes the stacked layers (the twin critics) read their weights as
+constants in the current thread, as `torch.no_grad` does for a whole pass, but leaving the
+gradient with respect to the inputs: the actor's loss differentiates the critics' value with
+respect to the action without moving the critics, while another thread trains them.
 """
 
 from __future__ import annotations
 
 import math
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import torch
 from arboids.envs.observations import A_BOIDS, ATTACKER_SENSING_RANGE, S_AT, S_BOIDS, S_D_START
@@ -64,6 +72,20 @@ def attacker_features(obs: torch.Tensor) -> torch.Tensor:
     return torch.cat([_triples(pairs, pairs[..., 0] / scale), seen], -1)
 
 
+_constant = threading.local()
+
+
+@contextmanager
+def constant_weights() -> Iterator[None]:
+    """In this block, in this thread, `StackedLinear` layers pass no gradient to their weights."""
+    before = getattr(_constant, "on", False)
+    _constant.on = True
+    try:
+        yield
+    finally:
+        _constant.on = before
+
+
 class StackedLinear(nn.Module):
     """`copies` independent linear layers run as one batched matmul.
 
@@ -81,7 +103,10 @@ class StackedLinear(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         rows = x.reshape(x.shape[0], -1, x.shape[-1])
-        return torch.baddbmm(self.bias, rows, self.weight).reshape(*x.shape[:-1], -1)
+        weight, bias = self.weight, self.bias
+        if getattr(_constant, "on", False):
+            weight, bias = weight.detach(), bias.detach()
+        return torch.baddbmm(bias, rows, weight).reshape(*x.shape[:-1], -1)
 
 
 def _dense(n_in: int, n_out: int, copies: int | None = None, norm: bool = False) -> nn.Sequential:
@@ -183,13 +208,20 @@ class SquashedGaussian(nn.Module):
         self.log_std = nn.Linear(hidden, action_dim)
         self.log_std_min, self.log_std_max = log_std_min, log_std_max
 
-    def forward(self, features: torch.Tensor, sample: bool) -> tuple[torch.Tensor, torch.Tensor]:
-        """(action in (-1, 1), its log-probability); the mean action and zeros if not `sample`."""
+    def noise(self, like: torch.Tensor) -> torch.Tensor:
+        """Standard normal noise for the samples of rows shaped as `like`'s (..., any)."""
+        return torch.randn(*like.shape[:-1], self.mean.out_features, dtype=like.dtype,
+                           device=like.device)
+
+    def forward(self, features: torch.Tensor, sample: bool,
+                noise: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(action in (-1, 1), its log-probability); the mean action and zeros if not `sample`.
+        `noise`: the sample's standard normal draw (`noise(features)`), drawn here if None."""
         mean = self.mean(features)
         if not sample:
             return torch.tanh(mean), mean.new_zeros(mean.shape[:-1])
         log_std = self.log_std(features).clamp(self.log_std_min, self.log_std_max)
-        noise = torch.randn_like(mean)
+        noise = self.noise(features) if noise is None else noise
         pre_tanh = mean + log_std.exp() * noise
         gaussian_logp = -0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
         # log(1 - tanh(u)^2) written stably: 2 (log 2 - u - softplus(-2u)).

@@ -36,7 +36,7 @@ from ray.rllib.core.rl_module.rl_module import RLModule
 from ray.rllib.core.rl_module.torch.torch_rl_module import TorchRLModule
 from torch import nn
 
-from .networks import AttackerEncoder, DefenderEncoder, SquashedGaussian, StackedLinear
+from .networks import AttackerEncoder, DefenderEncoder, SquashedGaussian, StackedLinear, constant_weights
 
 DEFAULT_MODEL_CONFIG: dict[str, Any] = {
     "hidden": 512,  # H of SPEC section 6 (release size)
@@ -89,10 +89,16 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         """The scaled inputs every encoder of this module reads (`networks`)."""
         return self.pi_encoder.features(obs)
 
-    def policy(self, obs: torch.Tensor, sample: bool, explore: bool,
-               features=None) -> tuple[torch.Tensor, torch.Tensor]:
-        """(stored action, log-probability of its a_DRL part); `features` of obs if known."""
-        return self.pi(self.pi_encoder(self.features(obs) if features is None else features), sample)
+    def policy(self, obs: torch.Tensor, sample: bool, explore: bool, features=None,
+               noise: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(stored action, log-probability of its a_DRL part); `features` of obs if known, and
+        `noise` the Gaussian's draw if already drawn (`gaussian().noise`)."""
+        features = self.pi_encoder(self.features(obs) if features is None else features)
+        return self.pi(features, sample, noise)
+
+    def gaussian(self) -> SquashedGaussian:
+        """The actor's squashed Gaussian over a_DRL."""
+        return self.pi
 
     def env_action(self, obs: torch.Tensor, stored: torch.Tensor) -> torch.Tensor:
         """The executed thrust command for a stored action."""
@@ -132,30 +138,59 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         return RLModule.forward_train(self, batch, **kwargs)
 
     def _forward_train(self, batch: dict, **kwargs) -> dict:
-        obs, next_obs, stored = batch[Columns.OBS], batch[Columns.NEXT_OBS], batch[Columns.ACTIONS]
-        now, then = self.features(obs), self.features(next_obs)
-        observed = self.qf_encoder.observe(now)
-        out = dict(zip((QF_PREDS, QF_TWIN_PREDS),
-                       self.qf(self.qf_encoder.decide(observed, self.critic_action(obs, stored)))
-                       .squeeze(-1)))
-        action, out["logp_resampled"] = self.policy(obs, sample=True, explore=False, features=now)
-        # The actor's loss needs dQ/d(action) but must not move the critics. The observation's
-        # embedding is data to it (detached), so the critics re-run only from the action on.
-        critic_params = self.critic_parameters()
-        for p in critic_params:
-            p.requires_grad_(False)
-        out["q_curr"] = self.compute_q_values(
-            {Columns.OBS: obs, Columns.ACTIONS: self.critic_action(obs, action),
-             OBSERVED: observed.detach()})
-        for p in critic_params:
-            p.requires_grad_(True)
-        with torch.no_grad():
-            next_action, out["logp_next_resampled"] = self.policy(next_obs, sample=True, explore=False,
-                                                                  features=then)
-            out["q_target_next"] = self.forward_target(
-                {Columns.OBS: next_obs, Columns.ACTIONS: self.critic_action(next_obs, next_action),
-                 FEATURES: then})
-        return out
+        now_noise, next_noise = self.training_noise(batch)
+        return {**self.critic_values(batch), **self.target_values(batch, self.next_sample(batch, next_noise)),
+                **self.actor_forward(batch, now_noise)}
+
+    # ---- the parts of SAC's update ----------------------------------------------------------
+    # The critics' part (`critic_values`, `target_values`) and the actor's (`next_sample`,
+    # `actor_forward`) share no gradient: the learner may run them in turn or on two threads
+    # (`LeagueSACLearner`), with the same arithmetic either way.
+    def training_noise(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """The Gaussian's draws of one update, at the batch's observations (`actor_forward`)
+        and at its next observations (`next_sample`), drawn in this order, so that what an
+        update draws does not depend on which part runs first."""
+        gaussian = self.gaussian()
+        return gaussian.noise(batch[Columns.OBS]), gaussian.noise(batch[Columns.NEXT_OBS])
+
+    def critic_values(self, batch: dict) -> dict:
+        """Both critics' values of the stored actions."""
+        obs = batch[Columns.OBS]
+        values = self.qf(self.qf_encoder(self.features(obs), self.critic_action(obs, batch[Columns.ACTIONS])))
+        return dict(zip((QF_PREDS, QF_TWIN_PREDS), values.squeeze(-1)))
+
+    @torch.no_grad()
+    def next_sample(self, batch: dict, next_noise: torch.Tensor) -> dict:
+        """An action sampled at the next observations, with its log-probability and the scaled
+        next observations: all that the critics' target reads of the actor's weights."""
+        next_obs = batch[Columns.NEXT_OBS]
+        then = self.features(next_obs)
+        action, logp = self.policy(next_obs, sample=True, explore=False, features=then, noise=next_noise)
+        return {Columns.ACTIONS: action, "logp": logp, FEATURES: then}
+
+    @torch.no_grad()
+    def target_values(self, batch: dict, next_sample: dict) -> dict:
+        """The target critics' value of `next_sample`'s action, with its log-probability."""
+        next_obs = batch[Columns.NEXT_OBS]
+        action = self.critic_action(next_obs, next_sample[Columns.ACTIONS])
+        q_next = self.forward_target({Columns.OBS: next_obs, Columns.ACTIONS: action,
+                                      FEATURES: next_sample[FEATURES]})
+        return {"q_target_next": q_next, "logp_next_resampled": next_sample["logp"]}
+
+    def actor_forward(self, batch: dict, noise: torch.Tensor) -> dict:
+        """What the actor's and the temperature's losses read: the log-probability of an action
+        sampled at the batch's observations, and the critics' (smaller) value of it. The actor's
+        loss needs dQ/d(action) but must not move the critics, so their weights are constants
+        here (`networks.constant_weights`) and the observation's embedding is data."""
+        obs = batch[Columns.OBS]
+        now = self.features(obs)
+        action, logp = self.policy(obs, sample=True, explore=False, features=now, noise=noise)
+        with constant_weights():
+            with torch.no_grad():
+                observed = self.qf_encoder.observe(now)
+            q_curr = self.compute_q_values(
+                {Columns.OBS: obs, Columns.ACTIONS: self.critic_action(obs, action), OBSERVED: observed})
+        return {"logp_resampled": logp, "q_curr": q_curr}
 
     # ---- critics and target networks --------------------------------------------------------
     def _min_q(self, encoder: nn.Module, head: nn.Module, batch: dict) -> torch.Tensor:

@@ -45,8 +45,10 @@ from __future__ import annotations
 
 import copy
 import logging
+import threading
 import time
 from collections.abc import Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Literal
 
 import torch
@@ -80,6 +82,7 @@ from .runner import BatchedEnvRunner, runner_env_config
 Side = Literal["defender", "attacker"]
 logger = logging.getLogger(__name__)
 ATTACKER_KIND = "attacker_sac"
+CRITIC_OPTIMIZERS = ("qf",)  # the critics' half of an update steps these; the actor's half the rest
 
 
 def learner_kind(settings: TrainingSettings, side: Side) -> str:
@@ -155,29 +158,99 @@ class LeagueSACLearner(SACTorchLearner):
                                     lr_or_lr_schedule=lr_or_schedule)
 
     def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
-        """SAC's losses, computed as RLlib's continuous SAC loss computes them: Huber critic
-        losses against the soft Bellman target (alpha detached there and in the actor loss),
-        the actor loss, the temperature loss on log-alpha; summed. What it leaves out is the
-        stock loss's per-step diagnostics (TD errors, Q statistics: a dozen logged tensors per
-        step, ~1.5 ms of a ~10 ms update here). Logged: the actor loss, the critics' summed
-        loss and alpha (train.py's metrics.csv columns).
-        """
-        log_alpha = self.curr_log_alpha[module_id]
-        alpha = log_alpha.exp().detach()
-        logp = fwd_out["logp_resampled"]
+        """SAC's losses, computed as RLlib's continuous SAC loss computes them, summed: the
+        critics' (`critic_loss`), the actor's and the temperature's (`actor_loss`). What it leaves
+        out is the stock loss's per-step diagnostics (TD errors, Q statistics: a dozen logged
+        tensors per step, ~1.5 ms of a ~10 ms update here)."""
+        alpha = self.curr_log_alpha[module_id].exp().detach()
+        critic_loss = self.critic_loss(config, batch, fwd_out, alpha)
+        actor_loss, alpha_loss = self.actor_loss(module_id, batch, fwd_out, alpha)
+        self.log_losses(module_id, critic_loss, actor_loss, alpha)
+        return actor_loss + critic_loss + alpha_loss
+
+    def critic_loss(self, config, batch, fwd_out, alpha: torch.Tensor) -> torch.Tensor:
+        """Both critics' Huber losses against the soft Bellman target (alpha detached)."""
         q_next = fwd_out["q_target_next"] - alpha * fwd_out["logp_next_resampled"]
         target = (batch[Columns.REWARDS]
                   + config.gamma * (1.0 - batch[Columns.TERMINATEDS].float()) * q_next).detach()
-        critic_loss = (functional.huber_loss(fwd_out[QF_PREDS], target)
-                       + functional.huber_loss(fwd_out[QF_TWIN_PREDS], target))
+        return (functional.huber_loss(fwd_out[QF_PREDS], target)
+                + functional.huber_loss(fwd_out[QF_TWIN_PREDS], target))
+
+    def actor_loss(self, module_id, batch, fwd_out, alpha: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(The actor's loss, alpha detached, plus the prior's anchor if any; the temperature's
+        loss on log-alpha.)"""
+        logp = fwd_out["logp_resampled"]
         actor_loss = (alpha * logp - fwd_out["q_curr"]).mean()
         anchor = self.anchor_weight(module_id)
         if anchor:
             actor_loss = actor_loss + anchor * self.anchor_loss(module_id, batch, fwd_out["q_curr"])
+        log_alpha = self.curr_log_alpha[module_id]
         alpha_loss = -(log_alpha * (logp.detach() + self.target_entropy[module_id])).mean()
+        return actor_loss, alpha_loss
+
+    def log_losses(self, module_id, critic_loss, actor_loss, alpha: torch.Tensor) -> None:
+        """The actor's loss, the critics' summed loss and alpha (train.py's metrics.csv columns)."""
         self.metrics.log_dict({POLICY_LOSS_KEY: actor_loss, QF_LOSS_KEY: critic_loss,
                                "alpha_value": alpha[0]}, key=module_id, window=1)
-        return actor_loss + critic_loss + alpha_loss
+
+    def _uncompiled_update(self, batch, **kwargs):
+        """One SAC step on one minibatch. With `runners.update_threads: 2`, the update's two
+        halves run at once: the critics' (forward pass, loss, backward pass, Adam step, target
+        update) on this thread, the actor's and the temperature's on a second one. Torch
+        releases the GIL inside its kernels and backward passes, so on two cores the halves
+        overlap (docs/benchmarks.md).
+
+        The arithmetic is the sequential update's, bit for bit: the random draws are made first,
+        in a fixed order (`SACModule.training_noise`); alpha is read once, before its own
+        optimizer may step; the actor's weights step only once the critics' half has sampled
+        the next action with them (`next_sample`), and the critics' only once the actor's half
+        has finished its backward pass through them. Configurations this does not cover
+        (gradient clipping or logging, several modules) take RLlib's sequential update.
+        """
+        config = self.config.get_config_for_module(next(iter(batch)))
+        if (self.training_settings().runners.update_threads == 1 or len(batch) != 1
+                or config.grad_clip is not None or config.log_gradients):
+            return super()._uncompiled_update(batch, **kwargs)
+        (module_id, module_batch), = batch.items()
+        module = self.module[module_id].unwrapped()
+        for _, optimizer in self.get_optimizers_for_module(module_id):
+            optimizer.zero_grad(set_to_none=True)
+        now_noise, next_noise = module.training_noise(module_batch)
+        alpha = self.curr_log_alpha[module_id].exp().detach()
+        next_sample, critic_weights_free = Future(), threading.Event()
+
+        def actor_half():
+            try:
+                try:
+                    next_sample.set_result(module.next_sample(module_batch, next_noise))
+                except BaseException as error:
+                    next_sample.set_exception(error)
+                    raise
+                out = module.actor_forward(module_batch, now_noise)
+                actor_loss, alpha_loss = self.actor_loss(module_id, module_batch, out, alpha)
+                (actor_loss + alpha_loss).backward()
+            finally:
+                critic_weights_free.set()
+            self.step_optimizers(module_id, [name for name, _ in self.get_optimizers_for_module(module_id)
+                                             if name not in CRITIC_OPTIMIZERS])
+            return out, actor_loss, alpha_loss
+
+        if not hasattr(self, "_actor_thread"):
+            self._actor_thread = ThreadPoolExecutor(1, thread_name_prefix="sac-actor-half")
+        actor_future = self._actor_thread.submit(actor_half)
+        try:
+            critic_out = module.critic_values(module_batch)
+            critic_out.update(module.target_values(module_batch, next_sample.result()))
+            critic_loss = self.critic_loss(config, module_batch, critic_out, alpha)
+            critic_loss.backward()
+            critic_weights_free.wait()
+            self.step_optimizers(module_id, CRITIC_OPTIMIZERS)
+            self.update_targets(module_id)
+        finally:  # the other half is waited for in any case: it must not outlive this update
+            actor_out, actor_loss, alpha_loss = actor_future.result()
+        self.log_losses(module_id, critic_loss, actor_loss, alpha)
+        return ({module_id: {**critic_out, **actor_out}},
+                {module_id: critic_loss + actor_loss + alpha_loss}, {})
 
     def anchor_weight(self, module_id: str) -> float:
         """`prior.anchor_weight`, decayed to the learner's env step (the one RLlib passed with
@@ -236,30 +309,43 @@ class LeagueSACLearner(SACTorchLearner):
                 self.curr_log_alpha[module_id].fill_(value)
 
     def apply_gradients(self, gradients_dict) -> None:
-        """The optimizer steps, then the soft target update of every trained module.
+        """The optimizer steps, then the soft target update, of every trained module.
 
         (RLlib's torch learner would also run torch lr schedulers here; the engine sets none:
         its schedules are RLlib's own, applied in `after_gradient_based_update`.)
 
         Here rather than in `after_gradient_based_update` (the stock place), which runs once
         per `update()` call: the engine hands the learner several minibatches per call, and
-        SAC's targets follow every gradient step. One fused lerp per module replaces the stock
-        per-parameter loop: target <- target + tau (main - target).
+        SAC's targets follow every gradient step.
         """
-        # As the stock method, non-finite gradients become finite; but it tests each parameter
-        # on its own (~50 checks and host syncs per step), here one norm per tensor decides.
-        grads = list(gradients_dict.values())
-        if grads and not torch.stack(torch._foreach_norm(grads)).isfinite().all():
-            logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
-            gradients_dict = {pid: torch.nan_to_num(grad) for pid, grad in gradients_dict.items()}
         for pid, grad in gradients_dict.items():
             self._params[pid].grad = grad
-        for module_id, names in self._module_optimizers.items():
-            for name in names:
-                self.get_optimizer(module_id, name).step()
+        for module_id in self._module_optimizers:
+            self.step_optimizers(module_id, [name for name, _ in self.get_optimizers_for_module(module_id)])
+        for module_id in self._target_pairs():
+            self.update_targets(module_id)
+
+    def step_optimizers(self, module_id, names) -> None:
+        """Step the module's optimizers `names` on the gradients their parameters hold.
+
+        As the stock learner does, non-finite gradients become finite first; but it tests each
+        parameter on its own (~50 checks and host syncs per step), here one norm per tensor
+        decides."""
+        optimizers = [self.get_optimizer(module_id, name) for name in names]
+        grads = [p.grad for optimizer in optimizers for group in optimizer.param_groups
+                 for p in group["params"] if p.grad is not None]
+        if grads and not torch.stack(torch._foreach_norm(grads)).isfinite().all():
+            logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
+            for grad in grads:
+                grad.nan_to_num_()
+        for optimizer in optimizers:
+            optimizer.step()
+
+    def update_targets(self, module_id) -> None:
+        """SAC's soft target update as one fused lerp: target <- target + tau (main - target)."""
+        main, target = self._target_pairs()[module_id]
         with torch.no_grad():
-            for module_id, (main, target) in self._target_pairs().items():
-                torch._foreach_lerp_(target, main, self.config.get_config_for_module(module_id).tau)
+            torch._foreach_lerp_(target, main, self.config.get_config_for_module(module_id).tau)
 
     def _target_pairs(self) -> dict[str, tuple[list, list]]:
         if not hasattr(self, "_target_pair_cache"):

@@ -138,6 +138,11 @@ class RunnerSettings(_Section):
                                "an update ~10x slower under load (docs/benchmarks.md).")
     device: Literal["auto", "cpu", "cuda"] = Field(
         "auto", description="Where the learner runs: auto picks cuda when torch sees a GPU.")
+    update_threads: Literal[1, 2] = Field(2, description="Threads of one SAC update: 2 runs its "
+                                          "critics' half and its actor's half at once, 1 in turn; "
+                                          "the arithmetic is the same, bit for bit "
+                                          "(docs/benchmarks.md). A study's trial reserves this "
+                                          "many CPUs.")
 
 
 class PriorSettings(_Section):

@@ -235,3 +235,55 @@ def test_critic_layer_norm_normalises_the_critics_trunk_only(kind):
         torch.testing.assert_close(out.mean(-1), torch.zeros_like(out.mean(-1)), atol=1e-5, rtol=0)
         torch.testing.assert_close(out.var(-1, unbiased=False), torch.ones_like(out.mean(-1)),
                                    atol=1e-3, rtol=0)
+
+
+def test_constant_weights_hold_the_critics_still_in_this_thread_only():
+    """Inside `constant_weights`, a stacked layer passes its gradient to its input and none to
+    its weights; outside it, and in another thread meanwhile, it trains as usual."""
+    import threading
+
+    from arboids.policies.networks import StackedLinear, constant_weights
+
+    layer = StackedLinear(4, 3, copies=2)
+    x = torch.randn(2, 5, 4, requires_grad=True)
+
+    def gradients() -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        layer.zero_grad(set_to_none=True)
+        x.grad = None
+        layer(x).sum().backward()
+        return layer.weight.grad, x.grad
+
+    seen_elsewhere = []
+    with constant_weights():
+        weight_grad, input_grad = gradients()
+        other = threading.Thread(target=lambda: seen_elsewhere.append(gradients()[0]))
+        other.start()
+        other.join()
+    assert weight_grad is None and input_grad is not None and input_grad.abs().sum() > 0
+    assert seen_elsewhere[0] is not None and seen_elsewhere[0].abs().sum() > 0
+    assert gradients()[0] is not None  # the block has ended
+
+
+@pytest.mark.parametrize("kind", ["arboids", "rp", "sac", "attacker_sac"])
+def test_the_update_parts_give_forward_train_with_the_same_draws(kind):
+    """`forward_train` is its parts (critic values, next sample and target, actor) put together,
+    with the Gaussian's draws made first by `training_noise`: the same seed, the same outputs."""
+    module = module_spec(kind, MODEL, 3).build()
+    module.make_target_networks()
+    obs = observations(kind, 3, batch=8)
+    stored = torch.rand(obs.shape[0], module.stored_action_space.shape[0])
+    batch = {Columns.OBS: obs, Columns.NEXT_OBS: obs.flip(0), Columns.ACTIONS: stored}
+    torch.manual_seed(5)
+    whole = module.forward_train(batch)
+    torch.manual_seed(5)
+    now_noise, next_noise = module.training_noise(batch)
+    next_sample = module.next_sample(batch, next_noise)
+    parts = {**module.critic_values(batch), **module.target_values(batch, next_sample),
+             **module.actor_forward(batch, now_noise)}
+    assert whole.keys() == parts.keys()
+    for key, value in whole.items():
+        assert torch.equal(value, parts[key]), key
+    assert whole["q_curr"].requires_grad and not whole["q_target_next"].requires_grad
+    critics = module.critic_parameters()
+    grads = torch.autograd.grad(whole["q_curr"].sum(), critics, allow_unused=True)
+    assert all(grad is None for grad in grads)  # the actor's loss does not move the critics

@@ -176,6 +176,40 @@ def test_one_backward_pass_gives_each_optimizer_the_gradient_of_its_own_loss(ray
         algo.stop()
 
 
+@pytest.mark.parametrize("side, sac", [("defender", {"theta_lr": 3e-5}), ("attacker", {})])
+def test_two_update_threads_give_the_sequential_update_bit_for_bit(ray_local, side, sac):
+    """`runners.update_threads: 2` runs each update's critics' and actor's halves at once; the
+    weights, the temperature, the optimizers' state and the averaged weights come out exactly
+    as with the halves in turn (RLlib's sequential update)."""
+    opponents = APF if side == "defender" else [{"name": "boids", "kind": "boids", "path": None}]
+    states = {}
+    for threads in (1, 2):
+        cfg = tiny(sac={**TINY["sac"], "eval_polyak": 0.5, **sac},
+                   runners={**TINY["runners"], "update_threads": threads})
+        torch.manual_seed(0)
+        algo = engine(cfg, side=side, opponents=opponents)
+        try:
+            algo.train()
+            algo.train()
+            learner = algo.learner_group._learner
+            assert hasattr(learner, "_actor_thread") == (threads == 2)  # the path taken
+            states[threads] = (algo.updates, weights(algo.learner_module()),
+                               weights(algo.policy_module()),
+                               float(learner.curr_log_alpha[side].detach()),
+                               {name: optimizer.state_dict()["state"]
+                                for name, optimizer in learner.get_optimizers_for_module(side)})
+        finally:
+            algo.stop()
+    (updates, learned, averaged, log_alpha, optimizers), threaded = states[1], states[2]
+    assert updates > 0 and threaded[0] == updates and threaded[3] == log_alpha
+    assert not changed(learned, threaded[1]) and not changed(averaged, threaded[2])
+    assert optimizers.keys() == threaded[4].keys()
+    for name, state in optimizers.items():
+        for index, moments in state.items():
+            for key, value in moments.items():
+                assert torch.equal(value, threaded[4][name][index][key]), (name, index, key)
+
+
 def test_theta_adapter_waits_for_its_delay_then_learns_at_its_own_rate(ray_local):
     algo = engine(tiny(sac={**TINY["sac"], "theta_lr": 3e-5, "theta_delay_steps": 300}))
     try:
