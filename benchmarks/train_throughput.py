@@ -11,9 +11,12 @@ time per env step (policy forward, opponent inference, simulator, learner) and t
 learner-only limit: the learner's update rate (replay batch -> `learner_group.update`) divided
 by the updates per env step, the rate at which sampling would cost nothing.
 Each measurement first fills a batch of replay (untimed), then runs for `--seconds`.
+`--repeats N` alternates the engine's and the old path's measurements N times and reports the
+medians (the speedup: the median of the rounds' ratios), so that a shared host's drift in speed
+falls on both alike.
 Usage:
     python benchmarks/train_throughput.py [--config configs/quick.yaml] [--seconds 60] [--json]
-    python benchmarks/train_throughput.py --end-to-end [--old-rev 6209106] [--json]
+    python benchmarks/train_throughput.py --end-to-end [--repeats 3] [--old-rev 6209106] [--json]
 """
 
 from __future__ import annotations
@@ -209,6 +212,8 @@ def main() -> None:
     parser.add_argument("--end-to-end", action="store_true",
                         help="the engine against the old path, with the time split per env step")
     parser.add_argument("--old-rev", default=OLD_REV, help="git revision of the old path")
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="end-to-end: alternate the two measurements this many times (1..10)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     cfg = load_config(args.config)
@@ -221,27 +226,39 @@ def main() -> None:
         cfg = cfg.model_copy(update={"runners": runners})
     if not 1 <= args.seconds <= 3600:
         parser.error(f"--seconds must be in 1..3600, got {args.seconds}")
+    if not 1 <= args.repeats <= 10:
+        parser.error(f"--repeats must be in 1..10, got {args.repeats}")
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.runners.torch_threads)
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    engine = engine_rates(cfg, args.seconds)
-    ray.shutdown()
     settings = {"config": str(args.config), "policy": cfg.defender, "hidden": cfg.model.hidden,
                 "batch_size": cfg.sac.batch_size, "updates_per_step": cfg.sac.updates_per_step,
                 "n_defenders": cfg.env.n_defenders, "envs_per_runner": cfg.runners.envs_per_runner,
                 "rollout_fragment_length": cfg.runners.rollout_fragment_length,
+                "update_threads": cfg.runners.update_threads,
                 "seconds": args.seconds, "torch_threads": torch.get_num_threads()}
+    rounds = []
+    for _ in range(args.repeats if args.end_to_end else 1):
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        engine = engine_rates(cfg, args.seconds)
+        ray.shutdown()
+        old = old_path_rates(args.old_rev, args.seconds) if args.end_to_end else None
+        rounds.append((engine, old))
+    engine = rounds[-1][0]
     limit = engine["learner_updates_per_s"] / cfg.sac.updates_per_step
     if args.end_to_end:
-        old = old_path_rates(args.old_rev, args.seconds)
+        new_rates = [e["env_steps_per_s"] for e, _ in rounds]
+        old_rates = [o["env_steps_per_s"] for _, o in rounds]
+        limits = [e["learner_updates_per_s"] / cfg.sac.updates_per_step for e, _ in rounds]
         report = {"end_to_end": {
-            "new_env_steps_per_s": engine["env_steps_per_s"],
-            "old_env_steps_per_s": old["env_steps_per_s"],
-            "speedup": engine["env_steps_per_s"] / old["env_steps_per_s"],
-            "new_updates_per_s": engine["updates_per_s"], "old_updates_per_s": old["updates_per_s"],
-            "learner_only_limit_env_steps_per_s": limit,
-            "fraction_of_limit": engine["env_steps_per_s"] / limit,
-            "old_rev": old["rev"]}, "split": engine["split"], "settings": settings}
+            "new_env_steps_per_s": float(np.median(new_rates)),
+            "old_env_steps_per_s": float(np.median(old_rates)),
+            "speedup": float(np.median([n / o for n, o in zip(new_rates, old_rates)])),
+            "new_updates_per_s": float(np.median([e["updates_per_s"] for e, _ in rounds])),
+            "old_updates_per_s": float(np.median([o["updates_per_s"] for _, o in rounds])),
+            "learner_only_limit_env_steps_per_s": float(np.median(limits)),
+            "fraction_of_limit": float(np.median([n / lim for n, lim in zip(new_rates, limits)])),
+            "rounds": [{"new": n, "old": o} for n, o in zip(new_rates, old_rates)],
+            "old_rev": rounds[-1][1]["rev"]}, "split": engine["split"], "settings": settings}
     else:
         plain = torch_rates(cfg, args.seconds)
         report = {"rllib_updates_per_s": engine["updates_per_s"],

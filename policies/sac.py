@@ -55,7 +55,9 @@ THRUST_SPACE = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
 CRITICS = ("qf_encoder", "qf")  # the twin critics' encoder and head, both stacked
 # Optional batch keys of the critics' helpers: what an update has already computed.
 FEATURES = "features"  # the scaled observation (`networks`)
+NEXT_FEATURES = "next_features"  # the scaled next observation
 OBSERVED = "observed"  # the twin critics' embedding of the observation
+RESAMPLED = "resampled_action"  # the action the actor's loss scores
 
 
 class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
@@ -138,59 +140,68 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         return RLModule.forward_train(self, batch, **kwargs)
 
     def _forward_train(self, batch: dict, **kwargs) -> dict:
-        now_noise, next_noise = self.training_noise(batch)
-        return {**self.critic_values(batch), **self.target_values(batch, self.next_sample(batch, next_noise)),
-                **self.actor_forward(batch, now_noise)}
+        inputs = self.training_inputs(batch)
+        out = self.critic_values(batch, inputs)
+        out.update(self.target_values(batch, inputs, self.next_sample(batch, inputs)))
+        out.update(self.actor_sample(batch, inputs))
+        out["q_curr"] = self.actor_value(batch, out[RESAMPLED], out[OBSERVED])
+        return out
 
     # ---- the parts of SAC's update ----------------------------------------------------------
-    # The critics' part (`critic_values`, `target_values`) and the actor's (`next_sample`,
-    # `actor_forward`) share no gradient: the learner may run them in turn or on two threads
-    # (`LeagueSACLearner`), with the same arithmetic either way.
-    def training_noise(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """The Gaussian's draws of one update, at the batch's observations (`actor_forward`)
-        and at its next observations (`next_sample`), drawn in this order, so that what an
-        update draws does not depend on which part runs first."""
+    # The critics' parts (`critic_values`, `target_values`) and the actor's (`next_sample`,
+    # `actor_sample`, `actor_value`) share no gradient: the learner may run them in turn or on
+    # two threads (`LeagueSACLearner`), with the same arithmetic either way.
+    def training_inputs(self, batch: dict) -> dict:
+        """What the parts of one update read besides the batch, made first: the Gaussian's
+        draws at the observations and at the next observations, drawn in this order (so that
+        what an update draws does not depend on which part runs first), and both observations'
+        scaled features."""
+        obs, next_obs = batch[Columns.OBS], batch[Columns.NEXT_OBS]
         gaussian = self.gaussian()
-        return gaussian.noise(batch[Columns.OBS]), gaussian.noise(batch[Columns.NEXT_OBS])
+        noise, next_noise = gaussian.noise(obs), gaussian.noise(next_obs)
+        return {"noise": noise, "next_noise": next_noise,
+                FEATURES: self.features(obs), NEXT_FEATURES: self.features(next_obs)}
 
-    def critic_values(self, batch: dict) -> dict:
-        """Both critics' values of the stored actions."""
+    def critic_values(self, batch: dict, inputs: dict) -> dict:
+        """Both critics' values of the stored actions, and their embedding of the observations."""
         obs = batch[Columns.OBS]
-        values = self.qf(self.qf_encoder(self.features(obs), self.critic_action(obs, batch[Columns.ACTIONS])))
-        return dict(zip((QF_PREDS, QF_TWIN_PREDS), values.squeeze(-1)))
+        observed = self.qf_encoder.observe(inputs[FEATURES])
+        values = self.qf(self.qf_encoder.decide(observed, self.critic_action(obs, batch[Columns.ACTIONS])))
+        return {**dict(zip((QF_PREDS, QF_TWIN_PREDS), values.squeeze(-1))), OBSERVED: observed}
 
     @torch.no_grad()
-    def next_sample(self, batch: dict, next_noise: torch.Tensor) -> dict:
-        """An action sampled at the next observations, with its log-probability and the scaled
-        next observations: all that the critics' target reads of the actor's weights."""
-        next_obs = batch[Columns.NEXT_OBS]
-        then = self.features(next_obs)
-        action, logp = self.policy(next_obs, sample=True, explore=False, features=then, noise=next_noise)
-        return {Columns.ACTIONS: action, "logp": logp, FEATURES: then}
+    def next_sample(self, batch: dict, inputs: dict) -> dict:
+        """An action sampled at the next observations, with its log-probability: all that the
+        critics' target reads of the actor's weights."""
+        action, logp = self.policy(batch[Columns.NEXT_OBS], sample=True, explore=False,
+                                   features=inputs[NEXT_FEATURES], noise=inputs["next_noise"])
+        return {Columns.ACTIONS: action, "logp": logp}
 
     @torch.no_grad()
-    def target_values(self, batch: dict, next_sample: dict) -> dict:
+    def target_values(self, batch: dict, inputs: dict, next_sample: dict) -> dict:
         """The target critics' value of `next_sample`'s action, with its log-probability."""
         next_obs = batch[Columns.NEXT_OBS]
         action = self.critic_action(next_obs, next_sample[Columns.ACTIONS])
         q_next = self.forward_target({Columns.OBS: next_obs, Columns.ACTIONS: action,
-                                      FEATURES: next_sample[FEATURES]})
+                                      FEATURES: inputs[NEXT_FEATURES]})
         return {"q_target_next": q_next, "logp_next_resampled": next_sample["logp"]}
 
-    def actor_forward(self, batch: dict, noise: torch.Tensor) -> dict:
-        """What the actor's and the temperature's losses read: the log-probability of an action
-        sampled at the batch's observations, and the critics' (smaller) value of it. The actor's
-        loss needs dQ/d(action) but must not move the critics, so their weights are constants
-        here (`networks.constant_weights`) and the observation's embedding is data."""
+    def actor_sample(self, batch: dict, inputs: dict) -> dict:
+        """An action sampled at the observations, and its log-probability (the actor's and the
+        temperature's losses)."""
+        action, logp = self.policy(batch[Columns.OBS], sample=True, explore=False,
+                                   features=inputs[FEATURES], noise=inputs["noise"])
+        return {RESAMPLED: action, "logp_resampled": logp}
+
+    def actor_value(self, batch: dict, action: torch.Tensor, observed: torch.Tensor) -> torch.Tensor:
+        """The critics' (smaller) value of the actor's `action`, given their embedding of the
+        observations (`critic_values`). The actor's loss needs dQ/d(action) but must not move
+        the critics, so their weights are constants here (`networks.constant_weights`) and the
+        embedding is data."""
         obs = batch[Columns.OBS]
-        now = self.features(obs)
-        action, logp = self.policy(obs, sample=True, explore=False, features=now, noise=noise)
         with constant_weights():
-            with torch.no_grad():
-                observed = self.qf_encoder.observe(now)
-            q_curr = self.compute_q_values(
-                {Columns.OBS: obs, Columns.ACTIONS: self.critic_action(obs, action), OBSERVED: observed})
-        return {"logp_resampled": logp, "q_curr": q_curr}
+            return self.compute_q_values({Columns.OBS: obs, Columns.ACTIONS: self.critic_action(obs, action),
+                                          OBSERVED: observed.detach()})
 
     # ---- critics and target networks --------------------------------------------------------
     def _min_q(self, encoder: nn.Module, head: nn.Module, batch: dict) -> torch.Tensor:

@@ -72,7 +72,7 @@ from torch.nn import functional
 
 from arboids.envs.config import EnvConfig
 from arboids.policies.kinds import ROLES, module_spec
-from arboids.policies.sac import SACModule
+from arboids.policies.sac import OBSERVED, RESAMPLED, SACModule
 
 from .config import TrainingSettings, agility_range
 from .prior import clone_prior, deterministic_a_drl
@@ -82,7 +82,10 @@ from .runner import BatchedEnvRunner, runner_env_config
 Side = Literal["defender", "attacker"]
 logger = logging.getLogger(__name__)
 ATTACKER_KIND = "attacker_sac"
-CRITIC_OPTIMIZERS = ("qf",)  # the critics' half of an update steps these; the actor's half the rest
+# The optimizers the critics' half of a threaded update steps (the temperature's too, whose
+# gradient is ready once the actor's half is done: it balances the halves); the actor's half
+# steps the others.
+CRITICS_HALF_OPTIMIZERS = ("qf", "alpha")
 
 
 def learner_kind(settings: TrainingSettings, side: Side) -> str:
@@ -195,16 +198,19 @@ class LeagueSACLearner(SACTorchLearner):
 
     def _uncompiled_update(self, batch, **kwargs):
         """One SAC step on one minibatch. With `runners.update_threads: 2`, the update's two
-        halves run at once: the critics' (forward pass, loss, backward pass, Adam step, target
-        update) on this thread, the actor's and the temperature's on a second one. Torch
-        releases the GIL inside its kernels and backward passes, so on two cores the halves
-        overlap (docs/benchmarks.md).
+        halves run at once (`SACModule`'s parts): the critics' (their values, the next action
+        and its target value, the critics' loss and backward pass, their Adam step and the
+        target update) on this thread, the actor's (its sampled action and the critics' value
+        of it, the actor's and the temperature's losses and backward pass, the actor's Adam
+        steps) on a second one. Torch releases the GIL inside its kernels and backward passes,
+        so on two cores the halves overlap (docs/benchmarks.md).
 
-        The arithmetic is the sequential update's, bit for bit: the random draws are made first,
-        in a fixed order (`SACModule.training_noise`); alpha is read once, before its own
-        optimizer may step; the actor's weights step only once the critics' half has sampled
-        the next action with them (`next_sample`), and the critics' only once the actor's half
-        has finished its backward pass through them. Configurations this does not cover
+        The arithmetic is the sequential update's, bit for bit: the random draws and the
+        features are made first (`SACModule.training_inputs`); alpha is read once, before its
+        optimizer steps; the critics' embedding of the observations passes from the critics'
+        half to the actor's as data; the actor's weights step only once the critics' half has
+        sampled the next action with them, and the critics' (and the temperature) only once
+        the actor's half has finished its backward pass. Configurations this does not cover
         (gradient clipping or logging, several modules) take RLlib's sequential update.
         """
         config = self.config.get_config_for_module(next(iter(batch)))
@@ -215,36 +221,42 @@ class LeagueSACLearner(SACTorchLearner):
         module = self.module[module_id].unwrapped()
         for _, optimizer in self.get_optimizers_for_module(module_id):
             optimizer.zero_grad(set_to_none=True)
-        now_noise, next_noise = module.training_noise(module_batch)
+        inputs = module.training_inputs(module_batch)
         alpha = self.curr_log_alpha[module_id].exp().detach()
-        next_sample, critic_weights_free = Future(), threading.Event()
+        observed, actor_weights_read, critic_weights_free = Future(), threading.Event(), threading.Event()
 
         def actor_half():
             try:
-                try:
-                    next_sample.set_result(module.next_sample(module_batch, next_noise))
-                except BaseException as error:
-                    next_sample.set_exception(error)
-                    raise
-                out = module.actor_forward(module_batch, now_noise)
+                out = module.actor_sample(module_batch, inputs)
+                out["q_curr"] = module.actor_value(module_batch, out[RESAMPLED], observed.result())
                 actor_loss, alpha_loss = self.actor_loss(module_id, module_batch, out, alpha)
                 (actor_loss + alpha_loss).backward()
             finally:
                 critic_weights_free.set()
+            actor_weights_read.wait()
             self.step_optimizers(module_id, [name for name, _ in self.get_optimizers_for_module(module_id)
-                                             if name not in CRITIC_OPTIMIZERS])
+                                             if name not in CRITICS_HALF_OPTIMIZERS])
             return out, actor_loss, alpha_loss
 
         if not hasattr(self, "_actor_thread"):
             self._actor_thread = ThreadPoolExecutor(1, thread_name_prefix="sac-actor-half")
         actor_future = self._actor_thread.submit(actor_half)
         try:
-            critic_out = module.critic_values(module_batch)
-            critic_out.update(module.target_values(module_batch, next_sample.result()))
+            try:
+                critic_out = module.critic_values(module_batch, inputs)
+                observed.set_result(critic_out[OBSERVED])
+                next_sample = module.next_sample(module_batch, inputs)
+            except BaseException as error:
+                if not observed.done():
+                    observed.set_exception(error)
+                raise
+            finally:
+                actor_weights_read.set()
+            critic_out.update(module.target_values(module_batch, inputs, next_sample))
             critic_loss = self.critic_loss(config, module_batch, critic_out, alpha)
             critic_loss.backward()
             critic_weights_free.wait()
-            self.step_optimizers(module_id, CRITIC_OPTIMIZERS)
+            self.step_optimizers(module_id, CRITICS_HALF_OPTIMIZERS)
             self.update_targets(module_id)
         finally:  # the other half is waited for in any case: it must not outlive this update
             actor_out, actor_loss, alpha_loss = actor_future.result()
