@@ -109,27 +109,16 @@ class StackedLinear(nn.Module):
         return torch.baddbmm(bias, rows, weight).reshape(*x.shape[:-1], -1)
 
 
-class Chain(nn.Sequential):
-    """`nn.Sequential` that runs its children's `forward` directly, not through `Module.__call__`
-    (hooks, which these layers never have). An update runs ~150 such layer calls; the Python
-    between kernels is what its two threads contend for (the GIL), and this removes most of it.
-    """
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        for module in self:
-            x = module.forward(x)
-        return x
-
-
-def _dense(n_in: int, n_out: int, copies: int | None = None, norm: bool = False) -> Chain:
+def _dense(n_in: int, n_out: int, copies: int | None = None, norm: bool = False) -> nn.Sequential:
     layer = nn.Linear(n_in, n_out) if copies is None else StackedLinear(n_in, n_out, copies)
     if norm:  # no affine parameters, so stacked copies need no per-copy weights here
-        return Chain(layer, nn.LayerNorm(n_out, elementwise_affine=False), nn.LeakyReLU())
-    return Chain(layer, nn.LeakyReLU())
+        return nn.Sequential(layer, nn.LayerNorm(n_out, elementwise_affine=False), nn.LeakyReLU())
+    return nn.Sequential(layer, nn.LeakyReLU())
 
 
-def _trunk(width: int, hidden: int, copies: int | None, layer_norm: bool) -> Chain:
-    return Chain(_dense(width, hidden, copies, layer_norm), _dense(hidden, hidden, copies, layer_norm))
+def _trunk(width: int, hidden: int, copies: int | None, layer_norm: bool) -> nn.Sequential:
+    return nn.Sequential(_dense(width, hidden, copies, layer_norm),
+                         _dense(hidden, hidden, copies, layer_norm))
 
 
 class _Encoder(nn.Module):

@@ -266,8 +266,9 @@ def test_constant_weights_hold_the_critics_still_in_this_thread_only():
 
 @pytest.mark.parametrize("kind", ["arboids", "rp", "sac", "attacker_sac"])
 def test_the_update_parts_give_forward_train_with_the_same_draws(kind):
-    """`forward_train` is its parts (critic values, next sample and target, actor) put together,
-    with the Gaussian's draws made first by `training_noise`: the same seed, the same outputs."""
+    """`forward_train` is its parts (critic values, next sample and target, actor sample and
+    value) put together, with the Gaussian's draws made first by `training_inputs`: the same
+    seed, the same outputs."""
     module = module_spec(kind, MODEL, 3).build()
     module.make_target_networks()
     obs = observations(kind, 3, batch=8)
@@ -276,10 +277,11 @@ def test_the_update_parts_give_forward_train_with_the_same_draws(kind):
     torch.manual_seed(5)
     whole = module.forward_train(batch)
     torch.manual_seed(5)
-    now_noise, next_noise = module.training_noise(batch)
-    next_sample = module.next_sample(batch, next_noise)
-    parts = {**module.critic_values(batch), **module.target_values(batch, next_sample),
-             **module.actor_forward(batch, now_noise)}
+    inputs = module.training_inputs(batch)
+    parts = module.critic_values(batch, inputs)
+    parts.update(module.target_values(batch, inputs, module.next_sample(batch, inputs)))
+    parts.update(module.actor_sample(batch, inputs))
+    parts["q_curr"] = module.actor_value(batch, parts["resampled_action"], parts["observed"])
     assert whole.keys() == parts.keys()
     for key, value in whole.items():
         assert torch.equal(value, parts[key]), key
