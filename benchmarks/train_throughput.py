@@ -4,7 +4,9 @@ Default mode: the engine against a plain PyTorch SAC loop on the same settings (
 their update rates shows what RLlib's machinery costs):
     rllib  `algo.train()` iterations: batched env runner, flat replay, RLlib's SAC Learner
     torch  a CleanRL-style loop: the batched core (envs_per_runner rows), the module's own
-           forward passes, one backward pass (critics + actor + alpha), Polyak targets
+           forward passes, one backward pass (critics + actor + alpha), Polyak targets; it
+           runs each update in turn, so with `runners.update_threads: 2` the ratio also holds
+           the engine's gain from its two update threads
 `--end-to-end`: the engine's env steps per second against the old path (the last commit before
 the batched engine, run from `git archive` in a subprocess), with the split of the engine's
 time per env step (policy forward, opponent inference, simulator, learner) and the
@@ -244,7 +246,6 @@ def main() -> None:
         old = old_path_rates(args.old_rev, args.seconds) if args.end_to_end else None
         rounds.append((engine, old))
     engine = rounds[-1][0]
-    limit = engine["learner_updates_per_s"] / cfg.sac.updates_per_step
     if args.end_to_end:
         new_rates = [e["env_steps_per_s"] for e, _ in rounds]
         old_rates = [o["env_steps_per_s"] for _, o in rounds]
@@ -260,6 +261,7 @@ def main() -> None:
             "rounds": [{"new": n, "old": o} for n, o in zip(new_rates, old_rates)],
             "old_rev": rounds[-1][1]["rev"]}, "split": engine["split"], "settings": settings}
     else:
+        limit = engine["learner_updates_per_s"] / cfg.sac.updates_per_step
         plain = torch_rates(cfg, args.seconds)
         report = {"rllib_updates_per_s": engine["updates_per_s"],
                   "torch_updates_per_s": plain["updates_per_s"],

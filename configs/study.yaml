@@ -43,6 +43,6 @@ runners:
   envs_per_runner: 64
   rollout_fragment_length: 1
   # One thread per update, so that each trial reserves one CPU and two trials share the 2-core
-  # box: twice the runs at once, where two threads would make one run ~1.3x faster. The
+  # box: twice the runs at once, where two threads would make one run 1.1-1.4x faster. The
   # arithmetic is the same either way (docs/benchmarks.md).
   update_threads: 1

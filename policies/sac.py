@@ -148,9 +148,9 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         return out
 
     # ---- the parts of SAC's update ----------------------------------------------------------
-    # The critics' parts (`critic_values`, `target_values`) and the actor's (`next_sample`,
-    # `actor_sample`, `actor_value`) share no gradient: the learner may run them in turn or on
-    # two threads (`LeagueSACLearner`), with the same arithmetic either way.
+    # The critics' loss reads `critic_values` and `target_values` (of `next_sample`), the
+    # actor's loss `actor_sample` and `actor_value`; the two share no gradient, so the learner
+    # may run them in turn or on two threads (`LeagueSACLearner`), with the same arithmetic.
     def training_inputs(self, batch: dict) -> dict:
         """What the parts of one update read besides the batch, made first: the Gaussian's
         draws at the observations and at the next observations, drawn in this order (so that
