@@ -236,7 +236,7 @@ def main() -> None:
                 "batch_size": cfg.sac.batch_size, "updates_per_step": cfg.sac.updates_per_step,
                 "n_defenders": cfg.env.n_defenders, "envs_per_runner": cfg.runners.envs_per_runner,
                 "rollout_fragment_length": cfg.runners.rollout_fragment_length,
-                "update_threads": cfg.runners.update_threads,
+                "update_threads": cfg.runners.update_threads, "compile": cfg.runners.compile,
                 "seconds": args.seconds, "torch_threads": torch.get_num_threads()}
     rounds = []
     for _ in range(args.repeats if args.end_to_end else 1):

@@ -72,13 +72,18 @@ def attacker_features(obs: torch.Tensor) -> torch.Tensor:
     return torch.cat([_triples(pairs, pairs[..., 0] / scale), seen], -1)
 
 
-_constant = threading.local()
+class _ConstantSwitch(threading.local):
+    def __init__(self):  # runs in every thread that reads the switch: off until switched on
+        self.on = False
+
+
+_constant = _ConstantSwitch()
 
 
 @contextmanager
 def constant_weights() -> Iterator[None]:
     """In this block, in this thread, `StackedLinear` layers pass no gradient to their weights."""
-    before = getattr(_constant, "on", False)
+    before = _constant.on
     _constant.on = True
     try:
         yield
@@ -104,7 +109,7 @@ class StackedLinear(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         rows = x.reshape(x.shape[0], -1, x.shape[-1])
         weight, bias = self.weight, self.bias
-        if getattr(_constant, "on", False):
+        if _constant.on:
             weight, bias = weight.detach(), bias.detach()
         return torch.baddbmm(bias, rows, weight).reshape(*x.shape[:-1], -1)
 
@@ -112,8 +117,8 @@ class StackedLinear(nn.Module):
 def _dense(n_in: int, n_out: int, copies: int | None = None, norm: bool = False) -> nn.Sequential:
     layer = nn.Linear(n_in, n_out) if copies is None else StackedLinear(n_in, n_out, copies)
     if norm:  # no affine parameters, so stacked copies need no per-copy weights here
-        return nn.Sequential(layer, nn.LayerNorm(n_out, elementwise_affine=False), nn.LeakyReLU())
-    return nn.Sequential(layer, nn.LeakyReLU())
+        return nn.Sequential(layer, nn.LayerNorm(n_out, elementwise_affine=False), nn.LeakyReLU(inplace=True))
+    return nn.Sequential(layer, nn.LeakyReLU(inplace=True))
 
 
 def _trunk(width: int, hidden: int, copies: int | None, layer_norm: bool) -> nn.Sequential:

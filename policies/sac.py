@@ -137,7 +137,9 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         # the mode is set only when it is not set yet.
         if not self.training:
             self.train()
-        return RLModule.forward_train(self, batch, **kwargs)
+        # A plain dict: RLlib's SampleBatch records the keys read, and a compiled forward pass
+        # (`runners.compile`) would guard on that record and compile again on every change.
+        return RLModule.forward_train(self, dict(batch), **kwargs)
 
     def _forward_train(self, batch: dict, **kwargs) -> dict:
         inputs = self.training_inputs(batch)

@@ -52,6 +52,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Literal
 
 import torch
+import torch._inductor.config as inductor
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.sac_learner import QF_LOSS_KEY, QF_PREDS, QF_TWIN_PREDS
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
@@ -119,7 +120,33 @@ def polyak_update(average: Mapping[str, torch.Tensor], current: Mapping[str, tor
         torch._foreach_lerp_([a for a, _ in pairs], [c for _, c in pairs], 1.0 - polyak)
 
 
+def configure_compiler() -> None:
+    """Inductor's settings for `runners.compile`, process-wide.
+
+    - The C++ compiler is named `c++` (on Linux, gcc under its generic name) rather than `g++`.
+      For a compiler it recognises as gcc, inductor adds `-fno-tree-loop-vectorize`, and then
+      every kernel that stores a bool mask (LeakyReLU's backward keeps one per layer) runs
+      about 15x slower than eager: ATen's mask-to-bool conversion relies on gcc's loop
+      vectoriser (docs/benchmarks.md). `g++` stays the fallback where no `c++` exists.
+    - Random draws stay ATen's (`fallback_random`): the update draws exactly what the eager
+      update draws from the torch generator, so a run's draws do not depend on the switch, and
+      inductor's own scalar generator was slower than the rest of the kernel it sat in.
+    """
+    inductor.cpp.cxx = (None, "c++", "g++")
+    inductor.fallback_random = True
+
+
 class LeagueSACLearner(SACTorchLearner):
+    def build(self) -> None:
+        if self.config.torch_compile_learner:
+            configure_compiler()
+        super().build()
+        if self._torch_compile_forward_train:
+            # RLlib 2.60's TorchLearner.build means to compile each module of a MultiRLModule
+            # but tests the MultiRLModule's own type, so it compiles none: compile them here.
+            for module in self.module._rl_modules.values():
+                module.compile(self._torch_compile_cfg)
+
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)
 
@@ -197,6 +224,21 @@ class LeagueSACLearner(SACTorchLearner):
                                "alpha_value": alpha[0]}, key=module_id, window=1)
 
     def _uncompiled_update(self, batch, **kwargs):
+        """One SAC step per `sac.batch_size` rows of `batch`, in order: the engine hands the
+        learner all the updates of one sample as one minibatch (`LeagueSAC.update_learner`), so
+        RLlib's per-minibatch bookkeeping runs once per sample instead of once per update."""
+        size = self.training_settings().sac.batch_size
+        rows = {len(module_batch[Columns.OBS]) for module_batch in batch.values()}
+        if len(rows) != 1 or next(iter(rows)) % size:
+            raise ValueError(f"the learner's batch ({sorted(rows)} rows per module) is not a whole "
+                             f"number of {size}-row SAC batches")
+        for start in range(0, next(iter(rows)), size):
+            result = self._sac_step({module_id: {key: value[start:start + size] for key, value
+                                                 in module_batch.items()}
+                                     for module_id, module_batch in batch.items()}, **kwargs)
+        return result
+
+    def _sac_step(self, batch, **kwargs):
         """One SAC step on one minibatch. With `runners.update_threads: 2`, the update's two
         halves run at once (`SACModule`'s parts): the critics' (their values, the next action
         and its target value, the critics' loss and backward pass, their Adam step and the
@@ -487,14 +529,16 @@ class LeagueSAC(SAC):
         """`count` gradient steps, each on its own replay batch, in one learner call.
 
         The batches are drawn at once (uniform with replacement, as `count` separate draws
-        would be: the buffer does not change in between) and RLlib's learner iterates them as
-        minibatches, so its per-call overhead (tensor conversion, metrics) is paid once.
+        would be: the buffer does not change in between) and reach the learner as one
+        minibatch, which it splits into SAC batches (`LeagueSACLearner._uncompiled_update`), so
+        RLlib's per-call and per-minibatch overhead (tensor conversion, slicing, metrics) is
+        paid once.
         """
         size = self.settings.sac.batch_size
         batch = MultiAgentBatch({self.side: SampleBatch(self.replay.sample(count * size))},
                                 env_steps=count * size)
         return self.learner_group.update(
-            batch=batch, minibatch_size=size, num_epochs=1, shuffle_batch_per_epoch=False,
+            batch=batch, minibatch_size=count * size, num_epochs=1, shuffle_batch_per_epoch=False,
             timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: self.env_steps})
 
     def _push_runner_settings(self) -> None:
@@ -556,7 +600,8 @@ def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, tota
         .environment(env_config=runner_env_config(env, side, kind, opponents,
                                                   sampling or {"mode": "uniform"}, win_history),
                      normalize_actions=False, clip_actions=False)
-        .framework("torch")
+        .framework("torch", torch_compile_learner=runners.compile,
+                   torch_compile_learner_what_to_compile="forward_train")
         .env_runners(env_runner_cls=BatchedEnvRunner, num_env_runners=0,
                      num_envs_per_env_runner=runners.envs_per_runner,
                      rollout_fragment_length=runners.rollout_fragment_length)

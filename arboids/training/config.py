@@ -143,6 +143,20 @@ class RunnerSettings(_Section):
                                           "the arithmetic is the same, bit for bit "
                                           "(docs/benchmarks.md). A study's trial reserves this "
                                           "many CPUs.")
+    compile: bool = Field(False, description="Compile the learner's forward pass and losses' "
+                          "inputs with torch.compile (RLlib's `torch_compile_learner`): about a "
+                          "third faster per update on a CPU, after about a minute of compiling "
+                          "the first time on a machine (the compiled kernels are cached). The "
+                          "arithmetic is SAC's, rounded differently. Runs the update on one "
+                          "thread, so it needs `update_threads: 1`.")
+
+    @model_validator(mode="after")
+    def _compile_on_one_thread(self):
+        if self.compile and self.update_threads != 1:
+            raise ValueError("runners.compile runs the update on one thread (two threads of "
+                             "compiled code are slower, docs/benchmarks.md): set "
+                             "runners.update_threads: 1")
+        return self
 
 
 class PriorSettings(_Section):
