@@ -223,7 +223,8 @@ def test_critic_layer_norm_normalises_the_critics_trunk_only(kind):
         assert not any(isinstance(m, torch.nn.LayerNorm) for m in module.pi_encoder.modules())
     module = modules[True]
     seen = []
-    hooks = [layer[1].register_forward_hook(lambda _m, _i, out: seen.append(out))
+    # A copy: the activation after the LayerNorm works in place.
+    hooks = [layer[1].register_forward_hook(lambda _m, _i, out: seen.append(out.clone()))
              for layer in module.qf_encoder.trunk]
     stored = module.forward_exploration({Columns.OBS: obs})[Columns.ACTIONS]
     module.make_target_networks()

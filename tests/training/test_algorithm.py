@@ -7,6 +7,8 @@ from arboids.envs.config import EnvConfig
 from arboids.policies.kinds import module_spec
 from arboids.policies.snapshot import save_snapshot
 from ray.rllib.core.columns import Columns
+from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
+from ray.rllib.utils.metrics import NUM_ENV_STEPS_SAMPLED_LIFETIME
 
 from arboids.training.algorithm import build_algorithm, build_config, learner_device
 from arboids.training.config import TrainConfig
@@ -75,10 +77,12 @@ def test_time_limit_is_bootstrapped_only_when_configured(ray_local, bootstrap):
         algo.stop()
 
 
-def test_resume_is_exact(ray_local, tmp_path):
+@pytest.mark.parametrize("compiled", [False, True])
+def test_resume_is_exact(ray_local, tmp_path, compiled):
     """A restored algorithm continues as the original did: same samples, same weights, same
-    averaged weights (`sac.eval_polyak`)."""
-    cfg = tiny(total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5})
+    averaged weights (`sac.eval_polyak`); with the compiled learner too."""
+    cfg = tiny(total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5},
+               runners={**TINY["runners"], "compile": compiled, "update_threads": 1 if compiled else 2})
     first = engine(cfg)
     try:
         first.train()
@@ -208,6 +212,78 @@ def test_two_update_threads_give_the_sequential_update_bit_for_bit(ray_local, si
         for index, moments in state.items():
             for key, value in moments.items():
                 assert torch.equal(value, threaded[4][name][index][key]), (name, index, key)
+
+
+def learner_step(algo, rows: dict):
+    """SAC steps on the replay rows `rows` (one per batch_size rows), in one learner call, as
+    `update_learner` hands them over."""
+    batch = MultiAgentBatch({algo.side: SampleBatch({k: v.copy() for k, v in rows.items()})},
+                           env_steps=len(rows[Columns.OBS]))
+    algo.learner_group.update(batch=batch, minibatch_size=len(rows[Columns.OBS]), num_epochs=1,
+                              shuffle_batch_per_epoch=False,
+                              timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: algo.env_steps})
+
+
+def test_the_compiled_learner_compiles_its_module_and_computes_the_eager_losses(ray_local):
+    """`runners.compile`: the learner's module runs a compiled forward pass (RLlib 2.60 itself
+    compiles no module of a multi-module learner), and with the same draws it gives the eager
+    pass's outputs, loss and gradients, up to float rounding."""
+    cfg = tiny(runners={**TINY["runners"], "compile": True, "update_threads": 1})
+    algo = engine(cfg)
+    try:
+        algo.train()
+        learner, module = algo.learner_group._learner, algo.learner_module()
+        compiled = module._forward_train
+        assert hasattr(compiled, "_torchdynamo_orig_callable")  # torch.compile's wrapper
+        batch = {k: torch.as_tensor(v) for k, v in algo.replay.sample(cfg.sac.batch_size).items()}
+        params = [p for p in module.parameters() if p.requires_grad]
+        results = {}
+        for name, forward in (("compiled", compiled), ("eager", type(module)._forward_train.__get__(module))):
+            module._forward_train = forward
+            torch.manual_seed(7)
+            out = module.forward_train(batch)
+            loss = learner.compute_loss_for_module(
+                module_id=algo.side, config=learner.config.get_config_for_module(algo.side),
+                batch=batch, fwd_out=out)
+            grads = torch.autograd.grad(loss, params, allow_unused=True)
+            results[name] = ({k: v.detach() for k, v in out.items()}, loss.detach(), grads)
+        module._forward_train = compiled
+        (out, loss, grads), (eager_out, eager_loss, eager_grads) = results["compiled"], results["eager"]
+        assert out.keys() == eager_out.keys()
+        for key, value in eager_out.items():
+            torch.testing.assert_close(out[key], value, atol=1e-5, rtol=1e-4)
+        torch.testing.assert_close(loss, eager_loss, atol=1e-5, rtol=1e-4)
+        assert sum(g is not None for g in eager_grads) > len(params) // 2
+        for grad, eager_grad in zip(grads, eager_grads):
+            assert (grad is None) == (eager_grad is None)
+            if grad is not None:
+                torch.testing.assert_close(grad, eager_grad, atol=1e-5, rtol=1e-3)
+    finally:
+        algo.stop()
+
+
+def test_the_learner_splits_its_batch_into_sac_batches_and_refuses_a_remainder(ray_local):
+    """One learner call of k x batch_size rows is k SAC steps (one per batch_size rows, in
+    order); a batch with a remainder is refused rather than stepped on a short batch."""
+    cfg = tiny()
+    landed, rows = [], None
+    for calls in (1, 2):
+        torch.manual_seed(0)
+        algo = engine(cfg)
+        try:
+            algo.train()
+            rows = algo.replay.sample(2 * cfg.sac.batch_size) if rows is None else rows
+            before = weights(algo.learner_module())
+            torch.manual_seed(3)
+            for part in np.array_split(np.arange(2 * cfg.sac.batch_size), calls):
+                learner_step(algo, {k: v[part] for k, v in rows.items()})
+            landed.append(weights(algo.learner_module()))
+            if calls == 2:
+                with pytest.raises(ValueError, match="not a whole number of 16-row SAC batches"):
+                    learner_step(algo, {k: v[:24] for k, v in rows.items()})
+        finally:
+            algo.stop()
+    assert changed(before, landed[0]) and not changed(landed[0], landed[1])
 
 
 def test_theta_adapter_waits_for_its_delay_then_learns_at_its_own_rate(ray_local):

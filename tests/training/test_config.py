@@ -43,3 +43,10 @@ def test_bad_configs_name_the_field(data, field, tmp_path):
 def test_curriculum_off_uses_the_env_agility():
     cfg = TrainConfig.model_validate({"curriculum": {"enabled": False}, "env": {"agility": 2.0}})
     assert cfg.agility_range(0) == cfg.agility_range(10**6) == (2.0, 2.0)
+
+
+def test_compile_asks_for_one_update_thread():
+    """Compiled code runs the update on one thread; asking for two with it is refused, by name."""
+    assert TrainConfig.model_validate({"runners": {"compile": True, "update_threads": 1}}).runners.compile
+    with pytest.raises(ValidationError, match="runners.compile .* update_threads: 1"):
+        TrainConfig.model_validate({"runners": {"compile": True}})
