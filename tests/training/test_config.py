@@ -48,5 +48,5 @@ def test_curriculum_off_uses_the_env_agility():
 def test_compile_asks_for_one_update_thread():
     """Compiled code runs the update on one thread; asking for two with it is refused, by name."""
     assert TrainConfig.model_validate({"runners": {"compile": True, "update_threads": 1}}).runners.compile
-    with pytest.raises(ValidationError, match="runners.compile .* update_threads: 1"):
+    with pytest.raises(ValidationError, match=r"runners\.compile .*runners\.update_threads: 1"):
         TrainConfig.model_validate({"runners": {"compile": True}})
