@@ -146,6 +146,8 @@ class LeagueSACLearner(SACTorchLearner):
             # but tests the MultiRLModule's own type, so it compiles none: compile them here.
             for module in self.module._rl_modules.values():
                 module.compile(self._torch_compile_cfg)
+            logger.info("runners.compile: the first update compiles the learner (about a minute "
+                        "the first time on a machine, seconds once inductor's cache holds it)")
 
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)
