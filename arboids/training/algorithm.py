@@ -34,7 +34,9 @@ per step instead of one per parameter; fused Adam; the soft target update as one
 after every step, for the trained module only. ARBoids' theta adapter may get its own
 optimizer (`sac.theta_lr`, `sac.theta_delay_steps`). The learner runs on a GPU when
 `runners.device` says so (`learner_device`), and takes all the updates of one sample in one
-call, as minibatches (`update_learner`).
+call, as one minibatch that it splits into SAC batches (`update_learner`). With
+`runners.compile` its module's forward pass is compiled (`LeagueSACLearner.build`,
+`configure_compiler`).
 `get_state` / `set_state` add the counters, the replay and the averaged weights, and the env
 runner's state holds its episodes in flight and its generators, so a checkpoint written with
 `save_to_path` resumes the run exactly: step count, buffer, weights, optimizers, curriculum and
@@ -230,11 +232,11 @@ class LeagueSACLearner(SACTorchLearner):
         learner all the updates of one sample as one minibatch (`LeagueSAC.update_learner`), so
         RLlib's per-minibatch bookkeeping runs once per sample instead of once per update."""
         size = self.training_settings().sac.batch_size
-        rows = {len(module_batch[Columns.OBS]) for module_batch in batch.values()}
-        if len(rows) != 1 or next(iter(rows)) % size:
-            raise ValueError(f"the learner's batch ({sorted(rows)} rows per module) is not a whole "
+        lengths = sorted({len(module_batch[Columns.OBS]) for module_batch in batch.values()})
+        if len(lengths) != 1 or lengths[0] % size:
+            raise ValueError(f"the learner's batch ({lengths} rows per module) is not a whole "
                              f"number of {size}-row SAC batches")
-        for start in range(0, next(iter(rows)), size):
+        for start in range(0, lengths[0], size):
             result = self._sac_step({module_id: {key: value[start:start + size] for key, value
                                                  in module_batch.items()}
                                      for module_id, module_batch in batch.items()}, **kwargs)

@@ -143,9 +143,9 @@ class RunnerSettings(_Section):
                                           "the arithmetic is the same, bit for bit "
                                           "(docs/benchmarks.md). A study's trial reserves this "
                                           "many CPUs.")
-    compile: bool = Field(False, description="Compile the learner's forward pass and losses' "
-                          "inputs with torch.compile (RLlib's `torch_compile_learner`): about a "
-                          "third faster per update on a CPU, after about a minute of compiling "
+    compile: bool = Field(False, description="Compile the learner's forward pass (and so its "
+                          "backward pass) with torch.compile (RLlib's `torch_compile_learner`): "
+                          "about a third faster per update on a CPU, after about a minute of compiling "
                           "the first time on a machine (the compiled kernels are cached). The "
                           "arithmetic is SAC's, rounded differently. Runs the update on one "
                           "thread, so it needs `update_threads: 1`.")
