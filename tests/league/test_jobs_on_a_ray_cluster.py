@@ -26,17 +26,24 @@ from arboids.league.services import jobs, leagues, matrix
 
 
 
-def free_port():
-    with socket.socket() as probe:
+def free_ports(count):
+    # Every probe stays bound until all are chosen: a port released at once may be the
+    # kernel's next answer, and Ray refuses two components on one port.
+    probes = [socket.socket() for _ in range(count)]
+    for probe in probes:
         probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
+    ports = [probe.getsockname()[1] for probe in probes]
+    for probe in probes:
+        probe.close()
+    return ports
 
 
 # Ports of their own: another Ray instance on this machine may hold the default ones.
+dashboard, head_agent, node_agent = free_ports(3)
 cluster = Cluster(initialize_head=True, head_node_args={
-    "num_cpus": 1, "include_dashboard": True, "dashboard_port": free_port(),
-    "dashboard_agent_listen_port": free_port()})
-cluster.add_node(num_cpus=1, dashboard_agent_listen_port=free_port())
+    "num_cpus": 1, "include_dashboard": True, "dashboard_port": dashboard,
+    "dashboard_agent_listen_port": head_agent})
+cluster.add_node(num_cpus=1, dashboard_agent_listen_port=node_agent)
 cluster.wait_for_nodes()
 os.environ["RAY_ADDRESS"] = cluster.address  # the head tells where its job API listens
 
