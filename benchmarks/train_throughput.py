@@ -16,9 +16,13 @@ Each measurement first fills a batch of replay (untimed), then runs for `--secon
 `--repeats N` alternates the engine's and the old path's measurements N times and reports the
 medians (the speedup: the median of the rounds' ratios), so that a shared host's drift in speed
 falls on both alike.
+`--profile`: where the learner's update spends its time. The learner-only loop runs under
+`torch.profiler` for `--seconds` (after a warm-up, which also compiles a compiled learner), and
+the top operations by their own CPU time are printed, with the number of updates to divide by.
 Usage:
     python benchmarks/train_throughput.py [--config configs/quick.yaml] [--seconds 60] [--json]
     python benchmarks/train_throughput.py --end-to-end [--repeats 3] [--old-rev 6209106] [--json]
+    python benchmarks/train_throughput.py --profile [--seconds 10]
 """
 
 from __future__ import annotations
@@ -80,13 +84,34 @@ def engine_rates(cfg: TrainConfig, seconds: float) -> dict:
 def learner_rate(algo, cfg: TrainConfig, seconds: float) -> float:
     """Updates/s of the learner alone: replay batches into the learner as the engine hands them
     over (`update_learner`, the updates of one env-runner sample per call), nothing else."""
+    start = time.perf_counter()
+    count = learner_updates(algo, cfg, seconds)
+    return count / (time.perf_counter() - start)
+
+
+def learner_updates(algo, cfg: TrainConfig, seconds: float) -> int:
+    """Run the learner alone for `seconds`, as the engine calls it; the number of updates."""
     per_call = max(1, round(cfg.runners.envs_per_runner * cfg.runners.rollout_fragment_length
                             * cfg.sac.updates_per_step))
     start, count = time.perf_counter(), 0
     while time.perf_counter() - start < seconds:
         algo.update_learner(per_call)
         count += per_call
-    return count / (time.perf_counter() - start)
+    return count
+
+
+def learner_profile(cfg: TrainConfig, seconds: float, rows: int = 30) -> str:
+    """The torch profiler's table of the learner-only loop, top `rows` operations by self CPU."""
+    algo = filled_engine(cfg)
+    try:
+        learner_updates(algo, cfg, min(seconds, 10.0))  # warm (a compiled learner compiles here)
+        with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as profile:
+            count = learner_updates(algo, cfg, seconds)
+        table = profile.key_averages().table(sort_by="self_cpu_time_total", row_limit=rows,
+                                             max_name_column_width=60)
+        return f"{count} updates profiled (divide the totals by {count} for one update)\n{table}"
+    finally:
+        algo.stop()
 
 
 OLD_PATH_SCRIPT = textwrap.dedent("""
@@ -216,8 +241,12 @@ def main() -> None:
     parser.add_argument("--old-rev", default=OLD_REV, help="git revision of the old path")
     parser.add_argument("--repeats", type=int, default=1,
                         help="end-to-end: alternate the two measurements this many times (1..10)")
+    parser.add_argument("--profile", action="store_true",
+                        help="profile the learner's updates and print where their time goes")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
+    if args.profile and (args.end_to_end or args.json):
+        parser.error("--profile prints a table; it takes neither --end-to-end nor --json")
     cfg = load_config(args.config)
     # Every measurement starts learning after one batch of transitions.
     cfg = cfg.model_copy(update={"sac": cfg.sac.model_copy(update={"warmup_steps": 0})})
@@ -238,6 +267,11 @@ def main() -> None:
                 "rollout_fragment_length": cfg.runners.rollout_fragment_length,
                 "update_threads": cfg.runners.update_threads, "compile": cfg.runners.compile,
                 "seconds": args.seconds, "torch_threads": torch.get_num_threads()}
+    if args.profile:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        print(learner_profile(cfg, args.seconds))
+        ray.shutdown()
+        return
     rounds = []
     for _ in range(args.repeats if args.end_to_end else 1):
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
