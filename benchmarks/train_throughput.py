@@ -261,17 +261,19 @@ def main() -> None:
         parser.error(f"--repeats must be in 1..10, got {args.repeats}")
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.runners.torch_threads)
+    if args.profile:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        try:
+            print(learner_profile(cfg, args.seconds))
+        finally:
+            ray.shutdown()
+        return
     settings = {"config": str(args.config), "policy": cfg.defender, "hidden": cfg.model.hidden,
                 "batch_size": cfg.sac.batch_size, "updates_per_step": cfg.sac.updates_per_step,
                 "n_defenders": cfg.env.n_defenders, "envs_per_runner": cfg.runners.envs_per_runner,
                 "rollout_fragment_length": cfg.runners.rollout_fragment_length,
                 "update_threads": cfg.runners.update_threads, "compile": cfg.runners.compile,
                 "seconds": args.seconds, "torch_threads": torch.get_num_threads()}
-    if args.profile:
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-        print(learner_profile(cfg, args.seconds))
-        ray.shutdown()
-        return
     rounds = []
     for _ in range(args.repeats if args.end_to_end else 1):
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
