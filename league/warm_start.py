@@ -193,7 +193,6 @@ def apply(league: LeagueHandle, algo: LeagueSAC, side: str) -> str | None:
     if not with_critics:
         logger.warning("the %s learner starts from %s, which has no critics: its critics start "
                        "fresh", side, member.name)
-    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group,
-                                       policies=[side], inference_only=True)
+    algo.push_learner_module()
     logger.info("the %s learner starts from %s", side, member.name)
     return member.name

@@ -53,8 +53,10 @@ from collections.abc import Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Literal
 
+import numpy as np
 import torch
 import torch._inductor.config as inductor
+from torch import distributed
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.sac_learner import QF_LOSS_KEY, QF_PREDS, QF_TWIN_PREDS
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
@@ -122,6 +124,17 @@ def polyak_update(average: Mapping[str, torch.Tensor], current: Mapping[str, tor
         torch._foreach_lerp_([a for a, _ in pairs], [c for _, c in pairs], 1.0 - polyak)
 
 
+def average_over_learners(grads: list[torch.Tensor]) -> None:
+    """In place, each gradient becomes its mean over the process group's learners: one
+    all-reduce of all of them flattened (gloo on a CPU costs ~0.6 ms per call whatever its size
+    at ours, docs/benchmarks.md, so one call rather than one per tensor)."""
+    flat = torch.cat([grad.reshape(-1) for grad in grads])
+    distributed.all_reduce(flat)
+    flat /= distributed.get_world_size()
+    for grad, mean in zip(grads, flat.split([grad.numel() for grad in grads])):
+        grad.copy_(mean.view_as(grad))
+
+
 def configure_compiler() -> None:
     """Inductor's settings for `runners.compile`, process-wide.
 
@@ -152,6 +165,22 @@ class LeagueSACLearner(SACTorchLearner):
                 module.compile(self._torch_compile_cfg)
             logger.info("runners.compile: the first update compiles the learner (about a minute "
                         "the first time on a machine, seconds once inductor's cache holds it)")
+        self._update_calls = 0
+        if self.data_parallel():
+            # RLlib seeds every learner alike, so they start alike; the broadcast makes sure.
+            with torch.no_grad():
+                for module_id in self.module.keys():
+                    for tensor in self.module[module_id].state_dict().values():
+                        distributed.broadcast(tensor, src=0)
+
+    def data_parallel(self) -> bool:
+        """Whether this learner is one of several (`runners.learners`), in one process group."""
+        return distributed.is_available() and distributed.is_initialized() and distributed.get_world_size() > 1
+
+    def _make_modules_ddp_if_necessary(self) -> None:
+        """No DDP wrapper with several learners: it would stand between the learner and the module
+        whose forward pass is compiled, and average the gradients in buckets during the backward
+        pass. `compute_gradients` averages them itself, in one all-reduce after it."""
 
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)
@@ -233,7 +262,10 @@ class LeagueSACLearner(SACTorchLearner):
         """One SAC step per `sac.batch_size` rows of `batch`, in order: the engine hands the
         learner all the updates of one sample as one minibatch (`LeagueSAC.update_learner`), so
         RLlib's per-minibatch bookkeeping runs once per sample instead of once per update."""
-        size = self.training_settings().sac.batch_size
+        training = self.training_settings()
+        size = training.sac.batch_size // training.runners.learners
+        if self.data_parallel():
+            self._seed_draws(training.seed)
         lengths = sorted({len(module_batch[Columns.OBS]) for module_batch in batch.values()})
         if len(lengths) != 1 or lengths[0] % size:
             raise ValueError(f"the learner's batch ({lengths} rows per module) is not a whole "
@@ -243,6 +275,16 @@ class LeagueSACLearner(SACTorchLearner):
                                                  in module_batch.items()}
                                      for module_id, module_batch in batch.items()}, **kwargs)
         return result
+
+    def _seed_draws(self, seed: int) -> None:
+        """Seed this process's torch generator from (seed, rank, update call). RLlib seeds
+        every learner alike, which would give each learner's share of a batch the same
+        exploration noise; and the checkpoint holds only the first learner's state. Seeded
+        from the call count, which every learner keeps alike and the checkpoint holds, each
+        learner draws its own noise and a resumed run draws what the first run drew."""
+        sequence = np.random.SeedSequence([seed, distributed.get_rank(), self._update_calls])
+        torch.manual_seed(int(sequence.generate_state(1, np.uint64)[0] >> 1))
+        self._update_calls += 1
 
     def _sac_step(self, batch, **kwargs):
         """One SAC step on one minibatch. With `runners.update_threads: 2`, the update's two
@@ -262,6 +304,12 @@ class LeagueSACLearner(SACTorchLearner):
         (gradient clipping or logging, several modules) take RLlib's sequential update.
         """
         config = self.config.get_config_for_module(next(iter(batch)))
+        if self.data_parallel():
+            # RLlib's step, less its DDP `no_sync` (there is no DDP wrapper here).
+            fwd_out = self.module.forward_train(batch)
+            loss_per_module = self.compute_losses(fwd_out=fwd_out, batch=batch)
+            self.apply_gradients(self.postprocess_gradients(self.compute_gradients(loss_per_module)))
+            return fwd_out, loss_per_module, {}
         if (self.training_settings().runners.update_threads == 1 or len(batch) != 1
                 or config.grad_clip is not None or config.log_gradients):
             return super()._uncompiled_update(batch, **kwargs)
@@ -352,7 +400,10 @@ class LeagueSACLearner(SACTorchLearner):
             for _, optimizer in self.get_optimizers_for_module(module_id):
                 optimizer.zero_grad(set_to_none=True)
             loss_per_module[module_id].backward()
-        return {pid: p.grad for pid, p in self._params.items() if p.grad is not None}
+        grads = {pid: p.grad for pid, p in self._params.items() if p.grad is not None}
+        if self.data_parallel():
+            average_over_learners(list(grads.values()))
+        return grads
 
     # RLlib's learner state holds the modules and the optimizers but not SAC's log-alpha (a
     # learner attribute): without these two, every resume and every new league phase would
@@ -360,10 +411,12 @@ class LeagueSACLearner(SACTorchLearner):
     def get_state(self, *args, **kwargs):
         state = super().get_state(*args, **kwargs)
         state["log_alpha"] = {mid: float(value.detach()) for mid, value in self.curr_log_alpha.items()}
+        state["update_calls"] = self._update_calls
         return state
 
     def set_state(self, state) -> None:
         super().set_state(state)
+        self._update_calls = state.get("update_calls", self._update_calls)
         for module_id, value in state.get("log_alpha", {}).items():
             with torch.no_grad():  # in place: the alpha optimizer holds this very tensor
                 self.curr_log_alpha[module_id].fill_(value)
@@ -463,6 +516,7 @@ class LeagueSAC(SAC):
         self._pushed_runner_settings = None
         self.prior_fit: dict[str, float] = {}
         self._averaged = None  # `sac.eval_polyak`'s module, made at the first iteration
+        self._module_copy, self._module_copy_stale = None, True  # several learners' copy
 
     def start_at_prior(self) -> None:
         """A fresh defender learner's start, when `prior.clone_steps` asks for it: a_DRL cloned
@@ -473,12 +527,35 @@ class LeagueSAC(SAC):
         start_env = self.env_config.model_copy(update={"agility": self.agility_range()})
         self.prior_fit = clone_prior(self.learner_module(), start_env,
                                      self.settings.prior, self.settings.seed)
-        self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
-                                           policies=[self.side], inference_only=True)
+        self.push_learner_module()
 
     def learner_module(self):
-        """The learner's (full, trained) module."""
-        return self.learner_group._learner.module[self.side]
+        """The learner's (full, trained) module. With several learners (`runners.learners`),
+        a copy in this process of the first one's, refreshed when it is asked for after an
+        update; after changing it in place, `push_learner_module` hands it to the learners."""
+        if self.learner_group.is_local:
+            return self.learner_group._learner.module[self.side]
+        if self._module_copy is None:
+            spec = copy.copy(self.config.rl_module_spec.rl_module_specs[self.side])
+            spec.inference_only = False
+            # Its initial weights are overwritten at once; drawing them must not move the
+            # process's generator, which a checkpoint holds (exact resume).
+            with torch.random.fork_rng(devices=[]):
+                self._module_copy = spec.build()
+                self._module_copy.make_target_networks()
+            self._module_copy_stale = True
+        if self._module_copy_stale:
+            self._module_copy.set_state(self.learner_group.get_weights([self.side])[self.side])
+            self._module_copy_stale = False
+        return self._module_copy
+
+    def push_learner_module(self) -> None:
+        """Hand `learner_module()`, changed in place, to the remote learners (nothing to do for
+        a learner in this process: it is that module), then to the env runner."""
+        if not self.learner_group.is_local:
+            self.learner_group.set_weights({self.side: self._module_copy.get_state()})
+        self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group,
+                                           policies=[self.side], inference_only=True)
 
     def policy_module(self):
         """The module to deploy (evaluate, snapshot, add to a pool): the Polyak average of the
@@ -540,12 +617,13 @@ class LeagueSAC(SAC):
         RLlib's per-call and per-minibatch overhead (tensor conversion, slicing, metrics) is
         paid once.
         """
-        size = self.settings.sac.batch_size
-        batch = MultiAgentBatch({self.side: SampleBatch(self.replay.sample(count * size))},
-                                env_steps=count * size)
+        rows = count * self.settings.sac.batch_size
+        batch = MultiAgentBatch({self.side: SampleBatch(self.replay.sample(rows))}, env_steps=rows)
+        self._module_copy_stale = True
+        # With several learners, RLlib hands each an equal, contiguous share of the rows.
         return self.learner_group.update(
-            batch=batch, minibatch_size=count * size, num_epochs=1, shuffle_batch_per_epoch=False,
-            timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: self.env_steps})
+            batch=batch, minibatch_size=rows // self.settings.runners.learners, num_epochs=1,
+            shuffle_batch_per_epoch=False, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: self.env_steps})
 
     def _push_runner_settings(self) -> None:
         """Warm-up exploration and curriculum range on the env runner, when they change."""
@@ -578,6 +656,7 @@ class LeagueSAC(SAC):
             self.replay.set_state(ours["replay"])
             torch.set_rng_state(ours["torch_rng"])
             self._pushed_runner_settings = None
+            self._module_copy_stale = True
             # None (a checkpoint from before the first iteration, or of a run without the
             # average): it starts afresh from the restored weights at the next iteration.
             averaged = ours.get("averaged") if self.settings.sac.eval_polyak else None
@@ -611,7 +690,9 @@ def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, tota
         .env_runners(env_runner_cls=BatchedEnvRunner, num_env_runners=0,
                      num_envs_per_env_runner=runners.envs_per_runner,
                      rollout_fragment_length=runners.rollout_fragment_length)
-        .learners(num_learners=0, learner_class=LeagueSACLearner,
+        # One learner runs in this process (RLlib's num_learners=0); several run as Ray actors.
+        .learners(num_learners=0 if runners.learners == 1 else runners.learners,
+                  num_cpus_per_learner=1, learner_class=LeagueSACLearner,
                   num_gpus_per_learner=1 if device == "cuda" else 0)
         .multi_agent(policies={side}, policy_mapping_fn=lambda agent_id, *a, **kw: side,
                      policies_to_train=[side])
@@ -620,7 +701,7 @@ def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, tota
         .training(actor_lr=sac.actor_lr, critic_lr=sac.critic_lr, alpha_lr=sac.alpha_lr,
                   gamma=sac.gamma, tau=sac.tau, initial_alpha=sac.initial_alpha,
                   target_entropy=sac.target_entropy, twin_q=True, n_step=1,
-                  train_batch_size_per_learner=sac.batch_size,
+                  train_batch_size_per_learner=sac.batch_size // runners.learners,
                   num_steps_sampled_before_learning_starts=sac.warmup_steps,
                   # Unused (training_step replays from FlatReplay); SAC's validation wants one.
                   replay_buffer_config={"type": "MultiAgentEpisodeReplayBuffer", "capacity": 1})

@@ -143,6 +143,11 @@ class RunnerSettings(_Section):
                                           "the arithmetic is the same, bit for bit "
                                           "(docs/benchmarks.md). A study's trial reserves this "
                                           "many CPUs.")
+    learners: int = Field(1, ge=1, le=64, description="Learner processes (RLlib's data-parallel "
+                          "learners, one CPU each): every SAC batch is split among them, each "
+                          "differentiates its share, and their gradients are averaged before the "
+                          "same Adam step on each, so the update is the one of a single learner. "
+                          "1: the learner runs in the training process.")
     compile: bool = Field(False, description="Compile the learner's forward pass (and so its "
                           "backward pass) with torch.compile (RLlib's `torch_compile_learner`): "
                           "about a third faster per update on a CPU, after about a minute of compiling "
@@ -155,6 +160,14 @@ class RunnerSettings(_Section):
         if self.compile and self.update_threads != 1:
             raise ValueError("runners.compile runs the update on one thread (two threads of "
                              "compiled code are slower, docs/benchmarks.md): set "
+                             "runners.update_threads: 1")
+        return self
+
+    @model_validator(mode="after")
+    def _learners_on_one_thread(self):
+        if self.learners > 1 and self.update_threads != 1:
+            raise ValueError("runners.learners > 1 averages the gradients of one backward pass per "
+                             "learner, which the two-thread update does not have: set "
                              "runners.update_threads: 1")
         return self
 
@@ -210,6 +223,13 @@ class TrainingSettings(_Section):
         if self.defender == "sac" and (self.prior.clone_steps or self.prior.anchor_weight):
             raise ValueError("prior.clone_steps / prior.anchor_weight: vanilla SAC has no Boids "
                              "prior to start from or to be held at")
+        return self
+
+    @model_validator(mode="after")
+    def _batch_splits_among_learners(self):
+        if self.sac.batch_size % self.runners.learners:
+            raise ValueError(f"sac.batch_size ({self.sac.batch_size}) must split evenly among "
+                             f"runners.learners ({self.runners.learners})")
         return self
 
 

@@ -70,7 +70,11 @@ def plan_study(base: TrainConfig, defenders: list[str], seeds: int, steps: int |
     config = base.model_dump(mode="json")
     if steps is not None:
         config["total_steps"] = steps
-    TrainConfig.model_validate(config)
+    if TrainConfig.model_validate(config).runners.learners > 1:
+        # Each trial runs its learner in the trial's process; several learners would be Ray
+        # actors outside the CPUs Tune reserved for it. A study's trials use the cores anyway.
+        raise ValueError("a study runs its trials side by side on the cores: set "
+                         "runners.learners: 1 (one learner in each trial's process)")
     runs = {}
     for defender in defenders:
         for seed in range(seeds):

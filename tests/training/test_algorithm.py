@@ -77,12 +77,15 @@ def test_time_limit_is_bootstrapped_only_when_configured(ray_local, bootstrap):
         algo.stop()
 
 
-@pytest.mark.parametrize("compiled", [False, True])
-def test_resume_is_exact(ray_local, tmp_path, compiled):
+@pytest.mark.parametrize("learner", ["eager", "compiled", "two learners"])
+def test_resume_is_exact(ray_local, tmp_path, learner):
     """A restored algorithm continues as the original did: same samples, same weights, same
-    averaged weights (`sac.eval_polyak`); with the compiled learner too."""
+    averaged weights (`sac.eval_polyak`); with the compiled learner, and with two learners
+    (whose draws are seeded from the update count the checkpoint holds), too."""
+    runners = {"eager": {}, "compiled": {"compile": True, "update_threads": 1},
+               "two learners": {"learners": 2, "update_threads": 1}}[learner]
     cfg = tiny(total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5},
-               runners={**TINY["runners"], "compile": compiled, "update_threads": 1 if compiled else 2})
+               runners={**TINY["runners"], **runners})
     first = engine(cfg)
     try:
         first.train()
@@ -109,6 +112,32 @@ def test_resume_is_exact(ray_local, tmp_path, compiled):
         assert not changed(expected_average, weights(second.policy_module()))
     finally:
         second.stop()
+
+
+def test_two_learners_share_each_batch_and_take_the_same_averaged_step(ray_local):
+    """With `runners.learners: 2`, each learner differentiates its own half of every SAC
+    batch. Only the averaged gradient keeps them alike: each learner ends with the same
+    weights (and differs from where it started), and this process's copy mirrors them."""
+    cfg = tiny(runners={**TINY["runners"], "learners": 2, "update_threads": 1})
+    algo = engine(cfg)
+    try:
+        start = weights(algo.learner_module())
+        algo.train()
+        assert algo.updates > 0
+        states = [result.get() for result in algo.learner_group.foreach_learner(
+            lambda learner: {key: value.detach().clone() for key, value
+                             in learner.module["defender"].state_dict().items()})]
+        calls = [result.get() for result in algo.learner_group.foreach_learner(
+            lambda learner: learner._update_calls)]
+        assert len(states) == 2 and calls[0] == calls[1] > 0
+        assert not changed(states[0], states[1])
+        assert changed(start, states[0])
+        assert not changed(states[0], weights(algo.learner_module()))
+        runner = algo.env_runner.module["defender"]
+        for key, value in runner.state_dict().items():
+            assert torch.equal(value, states[0][key]), key
+    finally:
+        algo.stop()
 
 
 def test_the_curriculum_follows_the_learners_steps(ray_local):

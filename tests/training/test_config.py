@@ -50,3 +50,14 @@ def test_compile_asks_for_one_update_thread():
     assert TrainConfig.model_validate({"runners": {"compile": True, "update_threads": 1}}).runners.compile
     with pytest.raises(ValidationError, match=r"runners\.compile .*runners\.update_threads: 1"):
         TrainConfig.model_validate({"runners": {"compile": True}})
+
+
+def test_several_learners_ask_for_one_update_thread_and_a_batch_they_split_evenly():
+    ok = TrainConfig.model_validate({"sac": {"batch_size": 256},
+                                     "runners": {"learners": 2, "update_threads": 1}})
+    assert ok.runners.learners == 2
+    with pytest.raises(ValidationError, match=r"runners\.learners > 1 .*update_threads: 1"):
+        TrainConfig.model_validate({"runners": {"learners": 2}})
+    with pytest.raises(ValidationError, match=r"sac\.batch_size \(255\) must split evenly"):
+        TrainConfig.model_validate({"sac": {"batch_size": 255},
+                                    "runners": {"learners": 2, "update_threads": 1}})

@@ -111,6 +111,13 @@ def test_a_study_directory_takes_new_steps_and_grids_but_not_another_config(tmp_
         prepare_out(tmp_path, plan_study(other, ["sac"], 1, None))
 
 
+def test_a_study_refuses_several_learners_per_trial():
+    base = TrainConfig(**{**CONFIG, "runners": {**CONFIG["runners"], "learners": 2,
+                                                 "update_threads": 1}})
+    with pytest.raises(ValueError, match=r"runners\.learners: 1"):
+        plan_study(base, ["sac"], 1, None)
+
+
 def metrics(run_dir):
     with open(run_dir / "metrics.csv") as f:
         return list(csv.DictReader(f))
