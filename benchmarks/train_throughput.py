@@ -16,12 +16,16 @@ Each measurement first fills a batch of replay (untimed), then runs for `--secon
 `--repeats N` alternates the engine's and the old path's measurements N times and reports the
 medians (the speedup: the median of the rounds' ratios), so that a shared host's drift in speed
 falls on both alike.
+`--learner-only --learners 1,2`: the learner's own update rate (as in the learner-only limit)
+with each number of learners (`runners.learners`; more than one runs the update on one thread
+each), alternated `--repeats` times, with the medians and the ratio to the first.
 `--profile`: where the learner's update spends its time. The learner-only loop runs under
 `torch.profiler` for `--seconds` (after a warm-up, which also compiles a compiled learner), and
 the top operations by their own CPU time are printed, with the number of updates to divide by.
 Usage:
     python benchmarks/train_throughput.py [--config configs/quick.yaml] [--seconds 60] [--json]
     python benchmarks/train_throughput.py --end-to-end [--repeats 3] [--old-rev 6209106] [--json]
+    python benchmarks/train_throughput.py --learner-only --learners 1,2 [--config configs/paper.yaml]
     python benchmarks/train_throughput.py --profile [--seconds 10]
 """
 
@@ -98,6 +102,37 @@ def learner_updates(algo, cfg: TrainConfig, seconds: float) -> int:
         algo.update_learner(per_call)
         count += per_call
     return count
+
+
+def with_learners(cfg: TrainConfig, learners: int) -> TrainConfig:
+    """`cfg` with `learners` learners; several run the update on one thread each."""
+    update = {"learners": learners} | ({"update_threads": 1} if learners > 1 else {})
+    return cfg.model_copy(update={"runners": cfg.runners.model_copy(update=update)})
+
+
+def learner_only_rates(cfg: TrainConfig, learners: list[int], seconds: float, repeats: int) -> dict:
+    """Updates/s of the learner alone for each number of learners, alternated `repeats` times.
+    One sample per iteration while the replay fills, so that a config with many updates per
+    iteration (paper.yaml: 1,000) starts measuring after its first batch."""
+    one_sample = cfg.runners.envs_per_runner * cfg.runners.rollout_fragment_length
+    cfg = cfg.model_copy(update={"runners": cfg.runners.model_copy(
+        update={"steps_per_iteration": one_sample})})
+    rates: dict[int, list[float]] = {count: [] for count in learners}
+    for _ in range(repeats):
+        for count in learners:
+            ray.init(num_cpus=max(2, count), include_dashboard=False, log_to_driver=False)
+            algo = filled_engine(with_learners(cfg, count))
+            try:
+                learner_updates(algo, cfg, min(seconds / 4, 10.0))  # warm (and compile)
+                rates[count].append(learner_rate(algo, cfg, seconds))
+            finally:
+                algo.stop()
+                ray.shutdown()
+    medians = {count: float(np.median(values)) for count, values in rates.items()}
+    first = medians[learners[0]]
+    return {"learner_updates_per_s": {str(c): m for c, m in medians.items()},
+            "ratio_to_first": {str(c): m / first for c, m in medians.items()},
+            "rounds": {str(c): values for c, values in rates.items()}}
 
 
 def learner_profile(cfg: TrainConfig, seconds: float, rows: int = 30) -> str:
@@ -241,12 +276,24 @@ def main() -> None:
     parser.add_argument("--old-rev", default=OLD_REV, help="git revision of the old path")
     parser.add_argument("--repeats", type=int, default=1,
                         help="end-to-end: alternate the two measurements this many times (1..10)")
+    parser.add_argument("--learner-only", action="store_true",
+                        help="the learner's update rate alone, for each of --learners")
+    parser.add_argument("--learners", default="1,2",
+                        help="--learner-only: comma-separated numbers of learners (1..16)")
     parser.add_argument("--profile", action="store_true",
                         help="profile the learner's updates and print where their time goes")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     if args.profile and (args.end_to_end or args.json):
         parser.error("--profile prints a table; it takes neither --end-to-end nor --json")
+    if args.learner_only and (args.end_to_end or args.profile):
+        parser.error("--learner-only takes neither --end-to-end nor --profile")
+    try:
+        learners = [int(part) for part in args.learners.split(",")]
+    except ValueError:
+        parser.error(f"--learners must be comma-separated whole numbers, got {args.learners!r}")
+    if not learners or not all(1 <= count <= 16 for count in learners):
+        parser.error(f"--learners must name numbers in 1..16, got {args.learners!r}")
     cfg = load_config(args.config)
     # Every measurement starts learning after one batch of transitions.
     cfg = cfg.model_copy(update={"sac": cfg.sac.model_copy(update={"warmup_steps": 0})})
@@ -267,6 +314,14 @@ def main() -> None:
             print(learner_profile(cfg, args.seconds))
         finally:
             ray.shutdown()
+        return
+    if args.learner_only:
+        report = learner_only_rates(cfg, learners, args.seconds, args.repeats)
+        report["settings"] = {"config": str(args.config), "batch_size": cfg.sac.batch_size,
+                              "hidden": cfg.model.hidden, "compile": cfg.runners.compile,
+                              "update_threads_with_one_learner": cfg.runners.update_threads,
+                              "seconds": args.seconds, "repeats": args.repeats}
+        print(json.dumps(report) if args.json else json.dumps(report, indent=2))
         return
     settings = {"config": str(args.config), "policy": cfg.defender, "hidden": cfg.model.hidden,
                 "batch_size": cfg.sac.batch_size, "updates_per_step": cfg.sac.updates_per_step,
