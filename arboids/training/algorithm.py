@@ -56,7 +56,6 @@ from typing import Literal
 import numpy as np
 import torch
 import torch._inductor.config as inductor
-from torch import distributed
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.sac_learner import QF_LOSS_KEY, QF_PREDS, QF_TWIN_PREDS
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
@@ -73,6 +72,7 @@ from ray.rllib.utils.metrics import (
     NUM_ENV_STEPS_SAMPLED_LIFETIME,
     TIMERS,
 )
+from torch import distributed
 from torch.nn import functional
 
 from arboids.envs.config import EnvConfig
@@ -175,7 +175,8 @@ class LeagueSACLearner(SACTorchLearner):
 
     def data_parallel(self) -> bool:
         """Whether this learner is one of several (`runners.learners`), in one process group."""
-        return distributed.is_available() and distributed.is_initialized() and distributed.get_world_size() > 1
+        return (distributed.is_available() and distributed.is_initialized()
+                and distributed.get_world_size() > 1)
 
     def _make_modules_ddp_if_necessary(self) -> None:
         """No DDP wrapper with several learners: it would stand between the learner and the module
