@@ -36,7 +36,8 @@ optimizer (`sac.theta_lr`, `sac.theta_delay_steps`). The learner runs on a GPU w
 `runners.device` says so (`learner_device`), and takes all the updates of one sample in one
 call, as one minibatch that it splits into SAC batches (`update_learner`). With
 `runners.compile` its module's forward pass is compiled (`LeagueSACLearner.build`,
-`configure_compiler`).
+`configure_compiler`). With `runners.learners` > 1 several learners (Ray actors) share every
+SAC batch and average their gradients (`average_over_learners`).
 `get_state` / `set_state` add the counters, the replay and the averaged weights, and the env
 runner's state holds its episodes in flight and its generators, so a checkpoint written with
 `save_to_path` resumes the run exactly: step count, buffer, weights, optimizers, curriculum and
@@ -693,7 +694,7 @@ def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, tota
                      rollout_fragment_length=runners.rollout_fragment_length)
         # One learner runs in this process (RLlib's num_learners=0); several run as Ray actors.
         .learners(num_learners=0 if runners.learners == 1 else runners.learners,
-                  num_cpus_per_learner=1, learner_class=LeagueSACLearner,
+                  learner_class=LeagueSACLearner,
                   num_gpus_per_learner=1 if device == "cuda" else 0)
         .multi_agent(policies={side}, policy_mapping_fn=lambda agent_id, *a, **kw: side,
                      policies_to_train=[side])
