@@ -545,7 +545,6 @@ class LeagueSAC(SAC):
             with torch.random.fork_rng(devices=[]):
                 self._module_copy = spec.build()
                 self._module_copy.make_target_networks()
-            self._module_copy_stale = True
         if self._module_copy_stale:
             self._module_copy.set_state(self.learner_group.get_weights([self.side])[self.side])
             self._module_copy_stale = False
