@@ -105,8 +105,9 @@ def learner_updates(algo, cfg: TrainConfig, seconds: float) -> int:
 
 
 def with_learners(cfg: TrainConfig, learners: int) -> TrainConfig:
-    """`cfg` with `learners` learners; several run the update on one thread each."""
-    update = {"learners": learners} | ({"update_threads": 1} if learners > 1 else {})
+    """`cfg` with `learners` learners; several run the eager update on one thread each (the
+    compiled step takes Adam's step inside its graph, so it has no gradients to average)."""
+    update = {"learners": learners} | ({"update_threads": 1, "compile": False} if learners > 1 else {})
     return cfg.model_copy(update={"runners": cfg.runners.model_copy(update=update)})
 
 

@@ -142,7 +142,10 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
         return RLModule.forward_train(self, dict(batch), **kwargs)
 
     def _forward_train(self, batch: dict, **kwargs) -> dict:
-        inputs = self.training_inputs(batch)
+        return self.training_outputs(batch, self.training_inputs(batch))
+
+    def training_outputs(self, batch: dict, inputs: dict) -> dict:
+        """What SAC's losses read (`forward_train`'s outputs), from `training_inputs`."""
         out = self.critic_values(batch, inputs)
         out.update(self.target_values(batch, inputs, self.next_sample(batch, inputs)))
         out.update(self.actor_sample(batch, inputs))
@@ -153,14 +156,18 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
     # The critics' loss reads `critic_values` and `target_values` (of `next_sample`), the
     # actor's loss `actor_sample` and `actor_value`; the two share no gradient, so the learner
     # may run them in turn or on two threads (`LeagueSACLearner`), with the same arithmetic.
-    def training_inputs(self, batch: dict) -> dict:
-        """What the parts of one update read besides the batch, made first: the Gaussian's
-        draws at the observations and at the next observations, drawn in this order (so that
-        what an update draws does not depend on which part runs first), and both observations'
-        scaled features."""
-        obs, next_obs = batch[Columns.OBS], batch[Columns.NEXT_OBS]
+    def training_noise(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """The Gaussian's draws of one update, at the observations and at the next observations,
+        drawn in this order (so that what an update draws does not depend on which part runs
+        first)."""
         gaussian = self.gaussian()
-        noise, next_noise = gaussian.noise(obs), gaussian.noise(next_obs)
+        return gaussian.noise(batch[Columns.OBS]), gaussian.noise(batch[Columns.NEXT_OBS])
+
+    def training_inputs(self, batch: dict, noise: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict:
+        """What the parts of one update read besides the batch, made first: the Gaussian's
+        draws (`training_noise`, drawn here if None) and both observations' scaled features."""
+        obs, next_obs = batch[Columns.OBS], batch[Columns.NEXT_OBS]
+        noise, next_noise = self.training_noise(batch) if noise is None else noise
         return {"noise": noise, "next_noise": next_noise,
                 FEATURES: self.features(obs), NEXT_FEATURES: self.features(next_obs)}
 

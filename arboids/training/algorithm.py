@@ -35,7 +35,7 @@ after every step, for the trained module only. ARBoids' theta adapter may get it
 optimizer (`sac.theta_lr`, `sac.theta_delay_steps`). The learner runs on a GPU when
 `runners.device` says so (`learner_device`), and takes all the updates of one sample in one
 call, as one minibatch that it splits into SAC batches (`update_learner`). With
-`runners.compile` its module's forward pass is compiled (`LeagueSACLearner.build`,
+`runners.compile` the whole SAC step is one compiled graph (`compiled_step.CompiledSACStep`,
 `configure_compiler`). With `runners.learners` > 1 several learners (Ray actors) share every
 SAC batch and average their gradients (`average_over_learners`).
 `get_state` / `set_state` add the counters, the replay and the averaged weights, and the env
@@ -47,6 +47,7 @@ sampling.
 from __future__ import annotations
 
 import copy
+import functools
 import logging
 import threading
 import time
@@ -56,6 +57,7 @@ from typing import Literal
 
 import numpy as np
 import torch
+import torch._dynamo.config as dynamo
 import torch._inductor.config as inductor
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.sac_learner import QF_LOSS_KEY, QF_PREDS, QF_TWIN_PREDS
@@ -80,6 +82,7 @@ from arboids.envs.config import EnvConfig
 from arboids.policies.kinds import ROLES, module_spec
 from arboids.policies.sac import OBSERVED, RESAMPLED, SACModule
 
+from .compiled_step import CompiledSACStep
 from .config import TrainingSettings, agility_range
 from .prior import clone_prior, deterministic_a_drl
 from .replay import FlatReplay, replay_rows
@@ -149,23 +152,23 @@ def configure_compiler() -> None:
     - Random draws stay ATen's (`fallback_random`): the update draws exactly what the eager
       update draws from the torch generator, so a run's draws do not depend on the switch, and
       inductor's own scalar generator was slower than the rest of the kernel it sat in.
+    - dynamo traces `torch.autograd.grad` into the graph (`trace_autograd_ops`) rather than
+      breaking it there: the compiled SAC step differentiates its losses inside its one graph
+      (`compiled_step`).
     """
     inductor.cpp.cxx = (None, "c++", "g++")
     inductor.fallback_random = True
+    dynamo.trace_autograd_ops = True
 
 
 class LeagueSACLearner(SACTorchLearner):
     def build(self) -> None:
-        if self.config.torch_compile_learner:
+        if self.training_settings().runners.compile:
             configure_compiler()
+            logger.info("runners.compile: the first update compiles the SAC step (minutes the "
+                        "first time on a machine, seconds once inductor's cache holds it)")
         super().build()
-        if self._torch_compile_forward_train:
-            # RLlib 2.60's TorchLearner.build means to compile each module of a MultiRLModule
-            # but tests the MultiRLModule's own type, so it compiles none: compile them here.
-            for module in self.module._rl_modules.values():
-                module.compile(self._torch_compile_cfg)
-            logger.info("runners.compile: the first update compiles the learner (about a minute "
-                        "the first time on a machine, seconds once inductor's cache holds it)")
+        self._compiled_steps: dict[str, CompiledSACStep] = {}
         self._update_calls = 0
         if self.data_parallel():
             # RLlib seeds every learner alike, so they start alike; the broadcast makes sure.
@@ -180,9 +183,8 @@ class LeagueSACLearner(SACTorchLearner):
                 and distributed.get_world_size() > 1)
 
     def _make_modules_ddp_if_necessary(self) -> None:
-        """No DDP wrapper with several learners: it would stand between the learner and the module
-        whose forward pass is compiled, and average the gradients in buckets during the backward
-        pass. `compute_gradients` averages them itself, in one all-reduce after it."""
+        """No DDP wrapper with several learners: it would stand between the learner and its
+        module, and average the gradients in buckets during the backward pass. `compute_gradients` averages them itself, in one all-reduce after it."""
 
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)
@@ -229,11 +231,20 @@ class LeagueSACLearner(SACTorchLearner):
         critics' (`critic_loss`), the actor's and the temperature's (`actor_loss`). What it leaves
         out is the stock loss's per-step diagnostics (TD errors, Q statistics: a dozen logged
         tensors per step, ~1.5 ms of a ~10 ms update here)."""
-        alpha = self.curr_log_alpha[module_id].exp().detach()
-        critic_loss = self.critic_loss(config, batch, fwd_out, alpha)
-        actor_loss, alpha_loss = self.actor_loss(module_id, batch, fwd_out, alpha)
-        self.log_losses(module_id, critic_loss, actor_loss, alpha)
+        log_alpha = self.curr_log_alpha[module_id]
+        critic_loss, actor_loss, alpha_loss = self.sac_losses(
+            module_id, config, batch, fwd_out, log_alpha, self.anchor_weight(module_id) or None)
+        self.log_losses(module_id, critic_loss, actor_loss, log_alpha.exp().detach())
         return actor_loss + critic_loss + alpha_loss
+
+    def sac_losses(self, module_id, config, batch, fwd_out, log_alpha: torch.Tensor,
+                   anchor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(The critics' loss, the actor's, the temperature's), from the module's training
+        outputs, with log-alpha and the prior's anchor weight (None: no anchor) given."""
+        alpha = log_alpha.exp().detach()
+        critic_loss = self.critic_loss(config, batch, fwd_out, alpha)
+        actor_loss, alpha_loss = self.actor_loss(module_id, batch, fwd_out, alpha, log_alpha, anchor)
+        return critic_loss, actor_loss, alpha_loss
 
     def critic_loss(self, config, batch, fwd_out, alpha: torch.Tensor) -> torch.Tensor:
         """Both critics' Huber losses against the soft Bellman target (alpha detached)."""
@@ -243,15 +254,14 @@ class LeagueSACLearner(SACTorchLearner):
         return (functional.huber_loss(fwd_out[QF_PREDS], target)
                 + functional.huber_loss(fwd_out[QF_TWIN_PREDS], target))
 
-    def actor_loss(self, module_id, batch, fwd_out, alpha: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(The actor's loss, alpha detached, plus the prior's anchor if any; the temperature's
-        loss on log-alpha.)"""
+    def actor_loss(self, module_id, batch, fwd_out, alpha: torch.Tensor, log_alpha: torch.Tensor,
+                   anchor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(The actor's loss, alpha detached, plus the prior's anchor when its weight `anchor`
+        is not None; the temperature's loss on log-alpha.)"""
         logp = fwd_out["logp_resampled"]
         actor_loss = (alpha * logp - fwd_out["q_curr"]).mean()
-        anchor = self.anchor_weight(module_id)
-        if anchor:
+        if anchor is not None:
             actor_loss = actor_loss + anchor * self.anchor_loss(module_id, batch, fwd_out["q_curr"])
-        log_alpha = self.curr_log_alpha[module_id]
         alpha_loss = -(log_alpha * (logp.detach() + self.target_entropy[module_id])).mean()
         return actor_loss, alpha_loss
 
@@ -289,7 +299,8 @@ class LeagueSACLearner(SACTorchLearner):
         self._update_calls += 1
 
     def _sac_step(self, batch, **kwargs):
-        """One SAC step on one minibatch. With `runners.update_threads: 2`, the update's two
+        """One SAC step on one minibatch. With `runners.compile` it is one compiled graph
+        (`_compiled_sac_step`). With `runners.update_threads: 2`, the update's two
         halves run at once (`SACModule`'s parts): the critics' (their values, the next action
         and its target value, the critics' loss and backward pass, their Adam step and the
         target update) on this thread, the actor's (its sampled action and the critics' value
@@ -306,6 +317,8 @@ class LeagueSACLearner(SACTorchLearner):
         (gradient clipping or logging, several modules) take RLlib's sequential update.
         """
         config = self.config.get_config_for_module(next(iter(batch)))
+        if self.training_settings().runners.compile:
+            return self._compiled_sac_step(batch, config)
         if self.data_parallel():
             # RLlib's step, less its DDP `no_sync` (there is no DDP wrapper here).
             fwd_out = self.module.forward_train(batch)
@@ -320,14 +333,17 @@ class LeagueSACLearner(SACTorchLearner):
         for _, optimizer in self.get_optimizers_for_module(module_id):
             optimizer.zero_grad(set_to_none=True)
         inputs = module.training_inputs(module_batch)
-        alpha = self.curr_log_alpha[module_id].exp().detach()
+        log_alpha = self.curr_log_alpha[module_id]
+        alpha = log_alpha.exp().detach()
+        anchor = self.anchor_weight(module_id) or None
         observed, actor_weights_read, critic_weights_free = Future(), threading.Event(), threading.Event()
 
         def actor_half():
             try:
                 out = module.actor_sample(module_batch, inputs)
                 out["q_curr"] = module.actor_value(module_batch, out[RESAMPLED], observed.result())
-                actor_loss, alpha_loss = self.actor_loss(module_id, module_batch, out, alpha)
+                actor_loss, alpha_loss = self.actor_loss(module_id, module_batch, out, alpha, log_alpha,
+                                                         anchor)
                 (actor_loss + alpha_loss).backward()
             finally:
                 critic_weights_free.set()
@@ -362,13 +378,31 @@ class LeagueSACLearner(SACTorchLearner):
         return ({module_id: {**critic_out, **actor_out}},
                 {module_id: critic_loss + actor_loss + alpha_loss}, {})
 
+    def _compiled_sac_step(self, batch, config):
+        """`_sac_step` as one compiled graph (`compiled_step.CompiledSACStep`), built at the
+        module's first step, once its optimizers exist."""
+        (module_id, module_batch), = batch.items()
+        if module_id not in self._compiled_steps:
+            self._compiled_steps[module_id] = CompiledSACStep(
+                self, module_id, functools.partial(self.sac_losses, module_id, config),
+                anchored=self.anchored(module_id), tau=config.tau)
+        critic_loss, actor_loss, alpha_loss, alpha, finite = self._compiled_steps[module_id](module_batch)
+        if not finite:
+            logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
+        self.log_losses(module_id, critic_loss, actor_loss, alpha)
+        return {module_id: {}}, {module_id: critic_loss + actor_loss + alpha_loss}, {}
+
+    def anchored(self, module_id: str) -> bool:
+        """Whether the module's actor loss has the prior's anchor at some point of the run."""
+        training = self.training_settings()
+        return module_id == "defender" and training.defender != "sac" and training.prior.anchor_weight > 0
+
     def anchor_weight(self, module_id: str) -> float:
         """`prior.anchor_weight`, decayed to the learner's env step (the one RLlib passed with
         the previous update call: a lag of one sample), for a defender with a prior."""
-        training = self.training_settings()
-        if module_id != "defender" or training.defender == "sac":
+        if not self.anchored(module_id):
             return 0.0
-        return training.prior.anchor_at(getattr(self, "_env_steps", 0))
+        return self.training_settings().prior.anchor_at(getattr(self, "_env_steps", 0))
 
     def anchor_loss(self, module_id: str, batch, q_curr: torch.Tensor) -> torch.Tensor:
         """mean|Q| x the mean squared distance of the deterministic a_DRL from the prior action.
@@ -686,8 +720,7 @@ def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, tota
         .environment(env_config=runner_env_config(env, side, kind, opponents,
                                                   sampling or {"mode": "uniform"}, win_history),
                      normalize_actions=False, clip_actions=False)
-        .framework("torch", torch_compile_learner=runners.compile,
-                   torch_compile_learner_what_to_compile="forward_train")
+        .framework("torch")
         .env_runners(env_runner_cls=BatchedEnvRunner, num_env_runners=0,
                      num_envs_per_env_runner=runners.envs_per_runner,
                      rollout_fragment_length=runners.rollout_fragment_length)

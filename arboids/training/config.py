@@ -148,12 +148,12 @@ class RunnerSettings(_Section):
                           "differentiates its share, and their gradients are averaged before the "
                           "same Adam step on each, so the update is the one of a single learner. "
                           "1: the learner runs in the training process.")
-    compile: bool = Field(False, description="Compile the learner's forward pass (and so its "
-                          "backward pass) with torch.compile (RLlib's `torch_compile_learner`): "
-                          "about a third faster per update on a CPU, after about a minute of compiling "
-                          "the first time on a machine (the compiled kernels are cached). The "
-                          "arithmetic is SAC's, rounded differently. Runs the update on one "
-                          "thread, so it needs `update_threads: 1`.")
+    compile: bool = Field(False, description="Compile the whole SAC step (forward passes, "
+                          "losses, gradients, Adam, target update) into one graph with "
+                          "torch.compile: about 1.5x faster per update than eager on a CPU "
+                          "(docs/benchmarks.md), after a few minutes of compiling the first time "
+                          "on a machine (the compiled kernels are cached). The arithmetic is "
+                          "SAC's, rounded differently. Needs `update_threads: 1` and one learner.")
 
     @model_validator(mode="after")
     def _compile_on_one_thread(self):
@@ -161,6 +161,11 @@ class RunnerSettings(_Section):
             raise ValueError("runners.compile runs the update on one thread (two threads of "
                              "compiled code are slower, docs/benchmarks.md): set "
                              "runners.update_threads: 1")
+        if self.compile and self.learners > 1:
+            raise ValueError("runners.compile takes the whole SAC step, Adam's included, as one "
+                             "graph, while several learners average their gradients between "
+                             "the backward pass and Adam: set runners.compile: false or "
+                             "runners.learners: 1")
         return self
 
     @model_validator(mode="after")

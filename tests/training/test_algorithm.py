@@ -10,7 +10,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
 from ray.rllib.utils.metrics import NUM_ENV_STEPS_SAMPLED_LIFETIME
 
-from arboids.training.algorithm import build_algorithm, build_config, learner_device
+from arboids.training.algorithm import LeagueSACLearner, build_algorithm, build_config, learner_device
 from arboids.training.config import TrainConfig
 
 TINY = {"total_steps": 4000, "model": {"hidden": 16},
@@ -253,40 +253,53 @@ def learner_step(algo, rows: dict):
                               timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: algo.env_steps})
 
 
-def test_the_compiled_learner_compiles_its_module_and_computes_the_eager_losses(ray_local):
-    """`runners.compile`: the learner's module runs a compiled forward pass (RLlib 2.60 itself
-    compiles no module of a multi-module learner), and with the same draws it gives the eager
-    pass's outputs, loss and gradients, up to float rounding."""
-    cfg = tiny(runners={**TINY["runners"], "compile": True, "update_threads": 1})
+@pytest.mark.parametrize("anchor", [0.0, 0.5])
+def test_the_compiled_step_takes_the_eager_steps(ray_local, anchor):
+    """`runners.compile`: the whole SAC step is one compiled graph (`CompiledSACStep`). From the
+    same weights and the same draws, three compiled steps and three eager ones (RLlib's
+    sequential update) end with the same weights, targets, log-alpha and Adam moments, up to
+    float rounding, with and without the prior's anchor."""
+    cfg = tiny(sac={**TINY["sac"], "warmup_steps": 10_000}, prior={"anchor_weight": anchor},
+               runners={**TINY["runners"], "compile": True, "update_threads": 1})
     algo = engine(cfg)
     try:
-        algo.train()
-        learner, module = algo.learner_group._learner, algo.learner_module()
-        compiled = module._forward_train
-        assert hasattr(compiled, "_torchdynamo_orig_callable")  # torch.compile's wrapper
-        batch = {k: torch.as_tensor(v) for k, v in algo.replay.sample(cfg.sac.batch_size).items()}
-        params = [p for p in module.parameters() if p.requires_grad]
+        algo.train()  # fills the replay; no update before the warm-up ends
+        assert algo.updates == 0
+        learner, module_id = algo.learner_group._learner, algo.side
+        module, log_alpha = learner.module[module_id], learner.curr_log_alpha[module_id]
+        optimizers = [optimizer for _, optimizer in learner.get_optimizers_for_module(module_id)]
+        start, start_alpha = weights(module), float(log_alpha.detach())
+        batches = [{k: torch.as_tensor(v) for k, v in algo.replay.sample(cfg.sac.batch_size).items()}
+                   for _ in range(3)]
         results = {}
-        for name, forward in (("compiled", compiled), ("eager", type(module)._forward_train.__get__(module))):
-            module._forward_train = forward
+        for name in ("compiled", "eager"):
+            module.load_state_dict(start)
+            with torch.no_grad():
+                log_alpha.fill_(start_alpha)
+            for optimizer in optimizers:
+                optimizer.state.clear()
             torch.manual_seed(7)
-            out = module.forward_train(batch)
-            loss = learner.compute_loss_for_module(
-                module_id=algo.side, config=learner.config.get_config_for_module(algo.side),
-                batch=batch, fwd_out=out)
-            grads = torch.autograd.grad(loss, params, allow_unused=True)
-            results[name] = ({k: v.detach() for k, v in out.items()}, loss.detach(), grads)
-        module._forward_train = compiled
-        (out, loss, grads), (eager_out, eager_loss, eager_grads) = results["compiled"], results["eager"]
-        assert out.keys() == eager_out.keys()
-        for key, value in eager_out.items():
-            torch.testing.assert_close(out[key], value, atol=1e-5, rtol=1e-4)
-        torch.testing.assert_close(loss, eager_loss, atol=1e-5, rtol=1e-4)
-        assert sum(g is not None for g in eager_grads) > len(params) // 2
-        for grad, eager_grad in zip(grads, eager_grads):
-            assert (grad is None) == (eager_grad is None)
-            if grad is not None:
-                torch.testing.assert_close(grad, eager_grad, atol=1e-5, rtol=1e-3)
+            for batch in batches:
+                if name == "compiled":
+                    learner._sac_step({module_id: batch})
+                else:
+                    super(LeagueSACLearner, learner)._uncompiled_update({module_id: batch})
+            moments = [state["exp_avg"].clone() for optimizer in optimizers
+                       for state in optimizer.state.values()]
+            results[name] = (weights(module), float(log_alpha.detach()), moments,
+                             [float(state["step"]) for optimizer in optimizers
+                              for state in optimizer.state.values()])
+        assert hasattr(learner._compiled_steps[module_id].graph, "_torchdynamo_orig_callable")
+        (compiled, alpha, moments, steps), (eager, eager_alpha, eager_moments, eager_steps) = (
+            results["compiled"], results["eager"])
+        assert changed(start, eager) and any(k.startswith("target_") and not torch.equal(
+            start[k], eager[k]) for k in start)
+        for key, value in eager.items():
+            torch.testing.assert_close(compiled[key], value, atol=2e-6, rtol=1e-4, msg=key)
+        assert alpha == pytest.approx(eager_alpha, abs=1e-6) and alpha != start_alpha
+        assert steps == eager_steps == [3.0] * len(steps)
+        for moment, eager_moment in zip(moments, eager_moments):
+            torch.testing.assert_close(moment, eager_moment, atol=1e-5, rtol=1e-3)
     finally:
         algo.stop()
 

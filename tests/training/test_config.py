@@ -45,11 +45,14 @@ def test_curriculum_off_uses_the_env_agility():
     assert cfg.agility_range(0) == cfg.agility_range(10**6) == (2.0, 2.0)
 
 
-def test_compile_asks_for_one_update_thread():
-    """Compiled code runs the update on one thread; asking for two with it is refused, by name."""
+def test_compile_asks_for_one_update_thread_and_one_learner():
+    """The compiled step runs on one thread and takes Adam's step inside its graph; two update
+    threads or several learners (which average gradients before Adam) are refused, by name."""
     assert TrainConfig.model_validate({"runners": {"compile": True, "update_threads": 1}}).runners.compile
     with pytest.raises(ValidationError, match=r"runners\.compile .*runners\.update_threads: 1"):
         TrainConfig.model_validate({"runners": {"compile": True}})
+    with pytest.raises(ValidationError, match=r"runners\.compile: false or runners\.learners: 1"):
+        TrainConfig.model_validate({"runners": {"compile": True, "update_threads": 1, "learners": 2}})
 
 
 def test_several_learners_ask_for_one_update_thread_and_a_batch_they_split_evenly():
