@@ -46,7 +46,7 @@ runners:
   # box: twice the runs at once, where two threads would make one run 1.1-1.4x faster. The
   # arithmetic is the same either way (docs/benchmarks.md).
   update_threads: 1
-  # Compiled (torch.compile): about 1.35x faster per update on this CPU. The studies of
+  # Compiled (torch.compile, the whole SAC step as one graph; docs/training.md). The studies of
   # sessions 5-7 in docs/results.md ran without it (compile: false); the session-9 study
   # repeats ARBoids with it, so that learning per env step is compared across the switch.
   compile: true

@@ -184,7 +184,8 @@ class LeagueSACLearner(SACTorchLearner):
 
     def _make_modules_ddp_if_necessary(self) -> None:
         """No DDP wrapper with several learners: it would stand between the learner and its
-        module, and average the gradients in buckets during the backward pass. `compute_gradients` averages them itself, in one all-reduce after it."""
+        module, and average the gradients in buckets during the backward pass.
+        `compute_gradients` averages them itself, in one all-reduce after it."""
 
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)

@@ -60,9 +60,10 @@ class CompiledSACStep:
     """The learner's SAC step on one module, as one compiled graph (module docstring)."""
 
     def __init__(self, learner, module_id: str, losses: Callable, anchored: bool, tau: float):
-        """losses(batch, training outputs, log_alpha, anchor) -> (critic loss, actor loss, alpha
-        loss), the learner's (`LeagueSACLearner.sac_losses`); anchored: whether they take the prior's anchor (its weight
-        enters every call as a tensor); tau: the soft target update's rate."""
+        """losses(batch, training outputs, log_alpha, anchor) -> (critic loss, actor loss,
+        alpha loss): the learner's (`LeagueSACLearner.sac_losses`). anchored: whether they take
+        the prior's anchor (its weight enters every call as a tensor). tau: the soft target
+        update's rate."""
         module = learner.module[module_id].unwrapped()
         self.learner, self.module_id, self.module, self.anchored = learner, module_id, module, anchored
         log_alpha = learner.curr_log_alpha[module_id]

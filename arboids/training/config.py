@@ -150,7 +150,8 @@ class RunnerSettings(_Section):
                           "1: the learner runs in the training process.")
     compile: bool = Field(False, description="Compile the whole SAC step (forward passes, "
                           "losses, gradients, Adam, target update) into one graph with "
-                          "torch.compile: about 1.5x faster per update than eager on a CPU "
+                          "torch.compile: on a CPU about 1.24x faster per update than compiling "
+                          "the forward pass alone, which was about 1.35x eager "
                           "(docs/benchmarks.md), after a few minutes of compiling the first time "
                           "on a machine (the compiled kernels are cached). The arithmetic is "
                           "SAC's, rounded differently. Needs `update_threads: 1` and one learner.")
