@@ -384,6 +384,8 @@ class LeagueSACLearner(SACTorchLearner):
         module's first step, once its optimizers exist."""
         (module_id, module_batch), = batch.items()
         if module_id not in self._compiled_steps:
+            if config.grad_clip is not None or config.log_gradients:
+                raise ValueError("runners.compile steps without gradient clipping or logging")
             self._compiled_steps[module_id] = CompiledSACStep(
                 self, module_id, functools.partial(self.sac_losses, module_id, config),
                 anchored=self.anchored(module_id), tau=config.tau)

@@ -82,6 +82,9 @@ class CompiledSACStep:
         positions = {id(tensor): index for index, tensor in enumerate(self.trained)}
         self.adam = [([positions[id(param)] for param in group["params"]], *group["betas"], group["eps"])
                      for group in groups]
+        owner = {id(param): optimizer for optimizer, group in zip(self.optimizers, groups)
+                 for param in group["params"]}
+        self.owners = [owner[id(tensor)] for tensor in self.trained]  # each tensor's optimizer
         if self.trained[-1] is not log_alpha:
             raise ValueError("runners.compile: the optimizers must hold log-alpha")
         pairs = module.get_target_network_pairs()
@@ -101,10 +104,8 @@ class CompiledSACStep:
         before the step, whether every gradient was finite)."""
         batch = {key: batch[key] for key in BATCH_KEYS}
         noise = self.module.training_noise(batch)
-        states = [None] * len(self.trained)
-        for optimizer, (positions, *_) in zip(self.optimizers, self.adam):
-            for position in positions:
-                states[position] = _adam_state(optimizer, self.trained[position])
+        # Read at every call: loading an optimizer's state (a resume) replaces its tensors.
+        states = [_adam_state(optimizer, tensor) for optimizer, tensor in zip(self.owners, self.trained)]
         lrs = torch.tensor([float(optimizer.param_groups[0]["lr"]) for optimizer in self.optimizers],
                            device=self.trained[0].device)
         anchor = None
