@@ -29,8 +29,8 @@ import numpy as np
 from arboids.envs import EnvConfig
 from arboids.envs.outcomes import Outcome
 from arboids.envs.rollout import play, wilson_interval
-from arboids.league.evaluation import build_controller
 from arboids.league.services import leagues, pool
+from arboids.policies.controllers import controller_for
 from arboids.policies.snapshot import MODULE_FILE, read_meta, resolve_snapshot
 
 SUCCESS = (Outcome.CAPTURE, Outcome.TIMEOUT)
@@ -69,8 +69,8 @@ def digest(player: Player) -> str:
 def successes(env: EnvConfig, defender: Player, attacker: Player, episodes: int,
               seed: int) -> np.ndarray:
     """Per episode, whether the defender won (capture or time-out)."""
-    codes = play(env, build_controller(defender.kind, defender.path, "defender"),
-                 build_controller(attacker.kind, attacker.path, "attacker"), episodes, seed,
+    codes = play(env, controller_for(defender.kind, defender.path, side="defender"),
+                 controller_for(attacker.kind, attacker.path, side="attacker"), episodes, seed,
                  batch=episodes)
     return np.isin(codes, SUCCESS)
 

@@ -45,8 +45,8 @@ import numpy as np
 import ray
 import torch
 from arboids.envs import core
+from arboids.envs.observations import A_APF
 from arboids.envs.outcomes import Outcome
-from arboids.envs.rollout import apf_attacker
 from arboids.policies.kinds import module_spec
 from ray.rllib.core.columns import Columns
 
@@ -235,7 +235,7 @@ def torch_rates(cfg: TrainConfig, seconds: float) -> dict:
         with torch.no_grad():
             out = module.forward_exploration({Columns.OBS: flat})
         executed = out[Columns.ACTIONS_FOR_ENV].numpy().reshape(rows, env.n_defenders, 2)
-        actions = np.concatenate([executed, apf_attacker(obs.attacker)[:, None]], 1)
+        actions = np.concatenate([executed, obs.attacker[:, None, A_APF]], 1)
         result = core.step(env_cfg, state, actions, core.sample_noise(env_cfg, rng, rows))
         ended = result.outcome != Outcome.RUNNING
         terminal = ended & ~(sac.bootstrap_truncation & (result.outcome == Outcome.TIMEOUT))

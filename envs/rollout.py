@@ -2,7 +2,9 @@
 
 A controller is any callable from a batch of observations to actions in [-1, 1]:
     defender(obs (B, n, D)) -> (B, n, 2)      attacker(obs (B, 10)) -> (B, 2)
-Scripted ones read the action their observation carries; learned ones wrap a network.
+Learned ones wrap a network. Scripted ones (`envs.scripted`) also take one parameter row per
+episode, drawn when the episode starts from a generator of their own, so adding a zoo member
+to a comparison leaves every other controller's episodes as they were.
 """
 
 from __future__ import annotations
@@ -14,22 +16,22 @@ import numpy as np
 
 from . import core
 from .config import EnvConfig
-from .observations import A_APF, A_BOIDS
 from .outcomes import OUTCOME_NAMES, Outcome
+from .scripted import ScriptedController
 
 Controller = Callable[[np.ndarray], np.ndarray]
+PARAMETER_STREAM = 2  # the zoo's draws: np.random.default_rng([seed, PARAMETER_STREAM])
 
 
-def boids_defender(obs: np.ndarray) -> np.ndarray:
-    return obs[..., A_BOIDS]
+def episode_params(controller: Controller, rng: np.random.Generator,
+                   episodes: int) -> np.ndarray | None:
+    """One parameter row per new episode for a scripted controller; None for a learned one."""
+    return controller.draw(rng, episodes) if isinstance(controller, ScriptedController) else None
 
 
-def apf_attacker(obs: np.ndarray) -> np.ndarray:
-    return obs[..., A_APF]
-
-
-SCRIPTED_DEFENDERS: dict[str, Controller] = {"boids": boids_defender}
-SCRIPTED_ATTACKERS: dict[str, Controller] = {"apf": apf_attacker}
+def act(controller: Controller, obs: np.ndarray, params: np.ndarray | None) -> np.ndarray:
+    """The controller's actions; a scripted one also gets its episodes' parameter rows."""
+    return controller(obs, params) if isinstance(controller, ScriptedController) else controller(obs)
 
 
 @dataclass(frozen=True)
@@ -95,31 +97,38 @@ def play(cfg: EnvConfig, defender: Controller, attacker: Controller, episodes: i
     states a controller visits).
     """
     rng = np.random.default_rng(seed)
+    param_rng = np.random.default_rng([seed, PARAMETER_STREAM])
     codes = np.zeros(episodes, dtype=np.int8)
     for start in range(0, episodes, batch):
         size = min(batch, episodes - start)
-        codes[start:start + size] = play_batch(cfg, defender, attacker, size, rng, on_observation)
+        codes[start:start + size] = play_batch(cfg, defender, attacker, size, rng, param_rng,
+                                               on_observation)
         if on_progress is not None:
             on_progress(size)
     return codes
 
 
 def play_batch(cfg: EnvConfig, defender: Controller, attacker: Controller, size: int,
-               rng: np.random.Generator,
+               rng: np.random.Generator, param_rng: np.random.Generator,
                on_observation: Callable[[core.Observation], None] | None = None) -> np.ndarray:
     """One batch of episodes played to the end; finished rows are dropped as they end."""
     state, obs = core.reset(cfg, rng, size)
+    defender_params = episode_params(defender, param_rng, size)
+    attacker_params = episode_params(attacker, param_rng, size)
     codes = np.zeros(size, dtype=np.int8)
     alive = np.arange(size)
     while alive.size:
         if on_observation is not None:
             on_observation(obs)
-        actions = np.concatenate([defender(obs.defender), attacker(obs.attacker)[:, None]], 1)
+        actions = np.concatenate([act(defender, obs.defender, defender_params),
+                                  act(attacker, obs.attacker, attacker_params)[:, None]], 1)
         result = core.step(cfg, state, actions, core.sample_noise(cfg, rng, alive.size))
         ended = result.outcome != Outcome.RUNNING
         codes[alive[ended]] = result.outcome[ended]
         keep = ~ended
         alive = alive[keep]
+        defender_params = None if defender_params is None else defender_params[keep]
+        attacker_params = None if attacker_params is None else attacker_params[keep]
         state = result.state.take(keep)
         obs = core.Observation(result.obs.defender[keep], result.obs.attacker[keep])
     return codes

@@ -16,42 +16,34 @@ from typing import Any
 
 import ray
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, Controller, OutcomeCounts, play
+from arboids.envs.rollout import Controller, OutcomeCounts, play
+from arboids.policies.controllers import Member
 from tqdm import tqdm
 
 from arboids.ray_connect import connect_ray
 
 from .domain.cells import MemberId, least_played_first
 from .domain.seeds import derive_seed
+from .errors import LeagueError, describe
 
-__all__ = ["CellResult", "CellSpec", "Member", "build_controller", "cell_seed",
+__all__ = ["CellResult", "CellSpec", "Member", "cell_seed",
            "cross_play_cells", "evaluate_against", "evaluate_cells", "least_played_first"]
-
-SCRIPTED = {"defender": SCRIPTED_DEFENDERS, "attacker": SCRIPTED_ATTACKERS}
-
-
-@dataclass(frozen=True)
-class Member:
-    """A pool member as evaluation needs it: its id, its kind and where its snapshot lies."""
-
-    member_id: MemberId
-    kind: str
-    path: str | None = None  # None for scripted kinds
 
 
 @dataclass(frozen=True)
 class CellSpec:
-    defender_id: MemberId
-    defender_kind: str
-    defender_path: str | None
-    attacker_id: MemberId
-    attacker_kind: str
-    attacker_path: str | None
+    """One (defender, attacker) cell of the matrix."""
 
-    @classmethod
-    def pair(cls, defender: Member, attacker: Member) -> CellSpec:
-        return cls(defender.member_id, defender.kind, defender.path,
-                   attacker.member_id, attacker.kind, attacker.path)
+    defender: Member
+    attacker: Member
+
+    @property
+    def defender_id(self) -> MemberId:
+        return self.defender.member_id
+
+    @property
+    def attacker_id(self) -> MemberId:
+        return self.attacker.member_id
 
 
 @dataclass(frozen=True)
@@ -79,32 +71,30 @@ def cell_seed(seed: int, defender_id: MemberId, attacker_id: MemberId) -> int:
     return derive_seed(seed, defender_id, attacker_id)
 
 
-def build_controller(kind: str, path: str | None, role: str) -> Controller:
-    """The controller of one member in `role`: scripted kinds straight from envs.rollout (no
-    torch import in the task), learned kinds from their snapshot directory."""
-    if role not in SCRIPTED:
-        raise ValueError(f"role must be 'defender' or 'attacker', got {role!r}")
-    if kind in SCRIPTED[role]:
-        return SCRIPTED[role][kind]
-    # Imported here: torch and RLlib take seconds to load and only learned members need them.
-    from arboids.policies.kinds import SIDES
-    from arboids.policies.snapshot import controller_for
+class UnloadableMember(LeagueError):
+    """A member whose controller cannot be built: its snapshot is missing or corrupt."""
 
-    if kind not in SIDES:
-        raise ValueError(f"unknown policy kind {kind!r}; expected one of {sorted(SIDES)}")
-    if SIDES[kind] != role:
-        raise ValueError(f"kind {kind!r} plays the {SIDES[kind]} side, not the {role} side")
-    if path is None:
-        raise ValueError(f"{role} kind {kind!r} is learned and needs a snapshot path")
-    return controller_for(kind, path)
+
+def _controller(member: Member, side: str) -> Controller:
+    """The member's controller. A failure names the member and says why, with the member's name
+    for its path on the server: a bad snapshot fails every cell it plays, and a failed job's
+    message is public."""
+    try:
+        return member.controller(side)
+    except Exception as error:
+        if member.path is None:
+            raise UnloadableMember(f"member {member.member_id} cannot be built: "
+                                   f"{describe(error)}") from error
+        reason = describe(error).replace(member.path, str(member.member_id))
+        raise UnloadableMember(f"snapshot {member.member_id} cannot be loaded: {reason}") \
+            from error
 
 
 @ray.remote(num_cpus=1, scheduling_strategy="SPREAD")
 def _play_cell(spec: CellSpec, episodes: int, seed: int, env_cfg: EnvConfig,
                batch: int) -> CellResult:
     start = time.perf_counter()
-    defender = build_controller(spec.defender_kind, spec.defender_path, "defender")
-    attacker = build_controller(spec.attacker_kind, spec.attacker_path, "attacker")
+    defender, attacker = _controller(spec.defender, "defender"), _controller(spec.attacker, "attacker")
     seed_of_cell = cell_seed(seed, spec.defender_id, spec.attacker_id)
     codes = play(env_cfg, defender, attacker, episodes, seed_of_cell, batch)
     return CellResult(spec.defender_id, spec.attacker_id, OutcomeCounts.from_outcomes(codes),
@@ -159,7 +149,7 @@ def cross_play_cells(defenders: Sequence[Member], attackers: Sequence[Member],
     by_id = {("d", m.member_id): m for m in defenders} | {("a", m.member_id): m for m in attackers}
     order = least_played_first(existing_cells, [m.member_id for m in defenders],
                                [m.member_id for m in attackers])
-    return [CellSpec.pair(by_id[("d", d)], by_id[("a", a)]) for d, a in order]
+    return [CellSpec(by_id[("d", d)], by_id[("a", a)]) for d, a in order]
 
 
 def evaluate_against(defender: Member, attackers: Sequence[Member], episodes: int, seed: int,
@@ -169,6 +159,6 @@ def evaluate_against(defender: Member, attackers: Sequence[Member], episodes: in
 
     Feed the result to `ensemble_report` or `overfitting_report`.
     """
-    results = evaluate_cells([CellSpec.pair(defender, a) for a in attackers], episodes, seed,
+    results = evaluate_cells([CellSpec(defender, a) for a in attackers], episodes, seed,
                              env_cfg, on_result, **kwargs)
     return {r.attacker_id: r.counts for r in results}

@@ -11,21 +11,13 @@ training episodes (`arboids.training.runner.BatchedEnvRunner`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
+from arboids.envs.rollout import act, episode_params
+from arboids.envs.scripted import MAX_PARAMS
+from arboids.policies.controllers import Member
 
 from .domain.ensembles import Ensemble
 from .domain.sampling import OpponentSampler, WinRateTracker
-
-
-@dataclass(frozen=True)
-class Opponent:
-    """A frozen pool member: its name, policy kind and snapshot directory (None if scripted)."""
-
-    name: str
-    kind: str
-    path: str | None
 
 
 class FrozenOpponents:
@@ -37,7 +29,7 @@ class FrozenOpponents:
         if not opponents:
             raise ValueError("a league phase needs at least one frozen opponent")
         self.role = role  # the side the opponents play
-        self.members = {o["name"]: Opponent(**o) for o in opponents}
+        self.members = {o["name"]: Member.from_dict(o) for o in opponents}
         self.tracker = WinRateTracker(window=window)
         self.restore_history(win_history or {})
         if mode == "ensemble":
@@ -54,14 +46,24 @@ class FrozenOpponents:
     def pick(self, rng: np.random.Generator) -> str:
         return self.sampler.sample(rng)
 
-    def act(self, name: str, obs: np.ndarray) -> np.ndarray:
-        """Executed actions of opponent `name` for a batch of its observations."""
+    def _controller(self, name: str):
         if name not in self._controllers:
-            from .evaluation import build_controller
+            self._controllers[name] = self.members[name].controller(self.role)
+        return self._controllers[name]
 
-            member = self.members[name]
-            self._controllers[name] = build_controller(member.kind, member.path, self.role)
-        return self._controllers[name](obs)
+    def draw_params(self, name: str, rng: np.random.Generator) -> np.ndarray:
+        """The parameters of one new episode against `name`: MAX_PARAMS numbers, of which a
+        scripted opponent reads its own first ones and a learned one none."""
+        row = np.zeros(MAX_PARAMS)
+        params = episode_params(self._controller(name), rng, 1)
+        if params is not None:
+            row[:params.shape[1]] = params[0]
+        return row
+
+    def act(self, name: str, obs: np.ndarray, params: np.ndarray) -> np.ndarray:
+        """Executed actions of opponent `name` for a batch of its observations, with each
+        episode's parameter row."""
+        return act(self._controller(name), obs, params)
 
     def record(self, name: str, learner_won: bool) -> None:
         self.tracker.record(name, learner_won)

@@ -1,12 +1,12 @@
-"""The policy kinds, their module classes and RLModule specs.
+"""The policy kinds: the learned ones with their module classes and RLModule specs, beside the
+scripted ones of `arboids.envs.scripted` (Boids, APF and the attacker zoo).
 
     kind           side       module             stored action
     arboids        defender   ARBoidsModule      (a_DRL, theta)  Box(3)
     rp             defender   ResidualModule     a_DRL           Box(2)
     sac            defender   VanillaSACModule   a_DRL           Box(2)
-    boids          defender   BoidsModule        a_Boids         (scripted)
     attacker_sac   attacker   AttackerSACModule  a               Box(2)
-    apf            attacker   APFModule          a_APF           (scripted)
+    (scripted)     either     none               their function of the observation
 
 Specs carry explicit spaces, so a module that no mapping function returns at first can still
 be built. The observation space only fixes the team size a spec is *built* for: every module
@@ -18,24 +18,21 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 from arboids.envs.observations import ATTACKER_OBS_DIM, defender_obs_dim
+from arboids.envs.scripted import SCRIPTED
 from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
 
 from .arboids import ARBoidsModule
 from .residual import ResidualModule
 from .sac import AttackerSACModule, VanillaSACModule
-from .scripted import APFModule, BoidsModule
 
 MODULES: dict[str, type[RLModule]] = {
     "arboids": ARBoidsModule,
     "rp": ResidualModule,
     "sac": VanillaSACModule,
-    "boids": BoidsModule,
     "attacker_sac": AttackerSACModule,
-    "apf": APFModule,
 }
-SIDES = {"arboids": "defender", "rp": "defender", "sac": "defender", "boids": "defender",
-         "attacker_sac": "attacker", "apf": "attacker"}
-SCRIPTED = ("boids", "apf")
+SIDES = {"arboids": "defender", "rp": "defender", "sac": "defender", "attacker_sac": "attacker",
+         **{kind: policy.side for kind, policy in SCRIPTED.items()}}
 ROLES = ("defender", "attacker")  # the two sides of the game
 
 
@@ -45,8 +42,10 @@ def other_side(side: str) -> str:
 
 
 def check_kind(kind: str) -> str:
+    """`kind` if it is a learned kind (one with a module and snapshots)."""
     if kind not in MODULES:
-        raise ValueError(f"unknown policy kind {kind!r}; expected one of {sorted(MODULES)}")
+        what = "scripted and has no module" if kind in SCRIPTED else "unknown"
+        raise ValueError(f"policy kind {kind!r} is {what}; learned kinds: {sorted(MODULES)}")
     return kind
 
 

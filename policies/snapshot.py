@@ -3,7 +3,7 @@
 A snapshot directory holds
     module.pt   the module's torch state_dict (tensors only: loads with weights_only=True)
     meta.json   {"kind", "model_config", "side", "format", ...}
-`load_module`, `load_controller` and `controller_for` also accept a training checkpoint
+`load_module` and `load_controller` also accept a training checkpoint
 directory (they use its `defender/` snapshot) or a run directory (its latest checkpoint), so
 `arboids evaluate --defender RUN_OR_CHECKPOINT` works on training output.
 
@@ -21,11 +21,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, Controller
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule
 
-from .kinds import SCRIPTED, SIDES, check_kind, module_spec
+from .kinds import SIDES, check_kind, module_spec
 
 MODULE_FILE = "module.pt"
 META_FILE = "meta.json"
@@ -33,16 +32,14 @@ SNAPSHOT_FORMAT = 1
 CHECKPOINTS_DIR = "checkpoints"
 
 
-def save_snapshot(module_or_state: RLModule | Mapping | None, kind: str, model_config: dict,
+def save_snapshot(module_or_state: RLModule | Mapping, kind: str, model_config: dict,
                   directory: Path, **extra_meta) -> Path:
     """Write `directory/module.pt` and `directory/meta.json`; returns the directory.
 
-    module_or_state: an RLModule, its `get_state()` / `state_dict()`, or None for a scripted kind.
+    module_or_state: an RLModule, or its `get_state()` / `state_dict()`.
     """
     check_kind(kind)
-    if module_or_state is None:
-        state = {}
-    elif isinstance(module_or_state, RLModule):
+    if isinstance(module_or_state, RLModule):
         state = module_or_state.state_dict()
     else:
         state = module_or_state
@@ -143,17 +140,3 @@ class ModuleController:
 
 def load_controller(directory: Path, side: str = "defender") -> ModuleController:
     return ModuleController(load_module(directory, side))
-
-
-def controller_for(kind: str, directory: Path | None = None) -> Controller:
-    """Scripted controller for "boids" / "apf"; otherwise the snapshot (or checkpoint) at directory."""
-    check_kind(kind)
-    if kind in SCRIPTED:
-        return (SCRIPTED_DEFENDERS | SCRIPTED_ATTACKERS)[kind]
-    if directory is None:
-        raise ValueError(f"policy kind {kind!r} needs a snapshot or checkpoint directory")
-    side = SIDES[kind]
-    found = read_meta(resolve_snapshot(directory, side))["kind"]
-    if found != kind:
-        raise ValueError(f"{directory} holds a {found!r} policy, not {kind!r}")
-    return load_controller(directory, side)

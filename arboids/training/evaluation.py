@@ -9,7 +9,8 @@ from __future__ import annotations
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, OutcomeCounts, play
+from arboids.envs.rollout import OutcomeCounts, play
+from arboids.envs.scripted import ScriptedController
 from arboids.policies.snapshot import ModuleController
 
 from .config import EvalSettings
@@ -19,6 +20,6 @@ def evaluate(module: RLModule, env: EnvConfig, settings: EvalSettings) -> dict:
     """Success rate, outcome counts and mean theta of `settings.episodes` episodes."""
     cfg = env.model_copy(update={"agility": settings.agility})
     controller = ModuleController(module)
-    codes = play(cfg, controller, SCRIPTED_ATTACKERS["apf"], settings.episodes, settings.seed,
+    codes = play(cfg, controller, ScriptedController("apf"), settings.episodes, settings.seed,
                  batch=settings.episodes)
     return {**OutcomeCounts.from_outcomes(codes).as_dict(), "mean_theta": controller.mean_theta}

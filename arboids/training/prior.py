@@ -21,7 +21,8 @@ import torch
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, play
+from arboids.envs.rollout import play
+from arboids.envs.scripted import ScriptedController
 
 from .config import PriorSettings
 
@@ -29,7 +30,7 @@ from .config import PriorSettings
 def prior_states(env: EnvConfig, episodes: int, seed: int) -> np.ndarray:
     """Every defender observation of `episodes` Boids-vs-APF episodes, (rows, obs_dim)."""
     seen: list[np.ndarray] = []
-    play(env, SCRIPTED_DEFENDERS["boids"], SCRIPTED_ATTACKERS["apf"], episodes, seed, batch=episodes,
+    play(env, ScriptedController("boids"), ScriptedController("apf"), episodes, seed, batch=episodes,
          on_observation=lambda obs: seen.append(obs.defender.reshape(-1, obs.defender.shape[-1])))
     return np.concatenate(seen)
 

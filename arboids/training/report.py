@@ -33,7 +33,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from arboids.envs.config import EnvConfig  # noqa: E402
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, OutcomeCounts, play  # noqa: E402
+from arboids.envs.rollout import OutcomeCounts, play  # noqa: E402
+from arboids.envs.scripted import ScriptedController  # noqa: E402
 from arboids.policies.snapshot import load_controller  # noqa: E402
 
 from .config import TrainConfig  # noqa: E402
@@ -51,7 +52,7 @@ def read_curve(run_dir: Path) -> list[dict]:
 
 
 def outcomes_against_apf(controller, env: EnvConfig, episodes: int, seed: int) -> OutcomeCounts:
-    return OutcomeCounts.from_outcomes(play(env, controller, SCRIPTED_ATTACKERS["apf"], episodes,
+    return OutcomeCounts.from_outcomes(play(env, controller, ScriptedController("apf"), episodes,
                                             seed, batch=episodes))
 
 
@@ -107,7 +108,7 @@ def plot_curves(curves: dict[str, list[dict]], boids: float, path: Path) -> None
 
 def boids_success(env: EnvConfig, episodes: int, seed: int) -> float:
     """Success rate of the Boids prior against APF: the reference line of the curve figures."""
-    return OutcomeCounts.from_outcomes(play(env, SCRIPTED_DEFENDERS["boids"], SCRIPTED_ATTACKERS["apf"],
+    return OutcomeCounts.from_outcomes(play(env, ScriptedController("boids"), ScriptedController("apf"),
                                             episodes, seed, batch=episodes)).success_rate
 
 
@@ -356,7 +357,7 @@ def main() -> None:
             raise SystemExit(f"--sweep {item}: no --run named {item!r}; give NAME=DIR")
         swept[name] = load_controller(Path(directory))
     if swept:
-        controllers = {"Boids": SCRIPTED_DEFENDERS["boids"], **swept}
+        controllers = {"Boids": ScriptedController("boids"), **swept}
         for title, sweep in (("L_agi (n = 3)", agility_sweep), ("n (L_agi = 2.0)", team_sweep)):
             results = {name: sweep(c, args.episodes, args.seed) for name, c in controllers.items()}
             print(f"| {title} | " + " | ".join(results) + " |")

@@ -51,6 +51,7 @@ from ray.rllib.utils.metrics import (
 from arboids.envs import core
 from arboids.envs.config import EnvConfig
 from arboids.envs.outcomes import OUTCOME_NAMES, Outcome, defenders_win
+from arboids.envs.scripted import MAX_PARAMS
 from arboids.league.opponents import FrozenOpponents
 from arboids.policies.kinds import MODULES, observation_space, other_side
 
@@ -85,9 +86,11 @@ class BatchedEnvRunner(EnvRunner, Checkpointable):
         seed = (config.seed or 0) + (self.worker_index or 0)
         self.rng = np.random.default_rng(seed)  # simulator: initial states and noise
         self.draw_rng = np.random.default_rng([seed, 1])  # opponent draws
+        self.param_rng = np.random.default_rng([seed, 2])  # scripted opponents' parameters
         self.state: core.State | None = None
         self.obs: core.Observation | None = None
         self.row_opponent = np.empty(self.rows, dtype=object)
+        self.row_params = np.zeros((self.rows, MAX_PARAMS))
         self.outcome_counts: Counter[str] = Counter()
         self.seconds = {"policy": 0.0, "opponents": 0.0, "simulator": 0.0}
         self._weights_seq_no = 0
@@ -110,7 +113,8 @@ class BatchedEnvRunner(EnvRunner, Checkpointable):
     def sample(self, **kwargs) -> Sample:
         if self.state is None:
             self.state, self.obs = core.reset(self.env_cfg, self.rng, self.rows)
-            self.row_opponent[:] = [self.opponents.pick(self.draw_rng) for _ in range(self.rows)]
+            for row in range(self.rows):
+                self._draw_opponent(row)
         parts = [self._step() for _ in range(self.steps_per_sample)]
         transitions = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
         steps = self.rows * self.steps_per_sample
@@ -165,8 +169,13 @@ class BatchedEnvRunner(EnvRunner, Checkpointable):
         actions = np.empty((*frozen_obs.shape[:-1], 2))
         for name in set(self.row_opponent):
             rows = np.flatnonzero(self.row_opponent == name)
-            actions[rows] = self.opponents.act(name, frozen_obs[rows])
+            actions[rows] = self.opponents.act(name, frozen_obs[rows], self.row_params[rows])
         return actions
+
+    def _draw_opponent(self, row: int) -> None:
+        """The opponent of the episode that starts in `row`, with its parameters."""
+        self.row_opponent[row] = name = self.opponents.pick(self.draw_rng)
+        self.row_params[row] = self.opponents.draw_params(name, self.param_rng)
 
     def _end_episodes(self, result: core.StepResult) -> None:
         """Count finished episodes, record the learner's results, draw the next opponents."""
@@ -176,7 +185,7 @@ class BatchedEnvRunner(EnvRunner, Checkpointable):
             self.outcome_counts[OUTCOME_NAMES[outcome]] += 1
             learner_won = bool(defenders_win(outcome)) == (self.side == "defender")
             self.opponents.record(self.row_opponent[row], learner_won)
-            self.row_opponent[row] = self.opponents.pick(self.draw_rng)
+            self._draw_opponent(row)
         if ended.size:
             self.metrics.log_value(NUM_EPISODES, int(ended.size), reduce="sum")
 
@@ -226,11 +235,13 @@ class BatchedEnvRunner(EnvRunner, Checkpointable):
     def _sampler_state(self) -> dict:
         return {
             "rng": self.rng.bit_generator.state, "draw_rng": self.draw_rng.bit_generator.state,
+            "param_rng": self.param_rng.bit_generator.state,
             "agility": self.env_cfg.agility_range,
             "state": None if self.state is None else {f.name: getattr(self.state, f.name)
                                                       for f in fields(core.State)},
             "obs": None if self.obs is None else tuple(self.obs),
             "row_opponent": list(self.row_opponent),
+            "row_params": self.row_params.copy(),
             "win_history": self.opponents.win_history(),
         }
 
@@ -240,6 +251,8 @@ class BatchedEnvRunner(EnvRunner, Checkpointable):
                              f"this config runs {self.rows} (runners.envs_per_runner)")
         self.rng.bit_generator.state = saved["rng"]
         self.draw_rng.bit_generator.state = saved["draw_rng"]
+        if "param_rng" in saved:  # checkpoints from before the zoo played no parameters
+            self.param_rng.bit_generator.state = saved["param_rng"]
         self.set_agility(*saved["agility"])
         self.opponents.restore_history(saved["win_history"])
         if saved["state"] is None or not set(saved["row_opponent"]) <= set(self.opponents.members):
@@ -249,3 +262,4 @@ class BatchedEnvRunner(EnvRunner, Checkpointable):
         self.state = core.State(**saved["state"])
         self.obs = core.Observation(*saved["obs"])
         self.row_opponent[:] = saved["row_opponent"]
+        self.row_params[:] = saved.get("row_params", 0.0)

@@ -34,7 +34,8 @@ from ray.rllib.utils.metrics import LEARNER_RESULTS
 from tensorboardX import SummaryWriter
 from tqdm import tqdm
 
-from arboids.policies.kinds import SCRIPTED, SIDES
+from arboids.envs.scripted import SCRIPTED, parse_spec
+from arboids.policies.kinds import SIDES
 from arboids.policies.snapshot import CHECKPOINTS_DIR, read_meta, resolve_snapshot, save_snapshot
 
 from ..ray_connect import connect_ray
@@ -55,15 +56,16 @@ def opponent_pool(cfg: TrainConfig) -> tuple[list[dict], dict]:
     """The frozen attackers of `cfg.opponents` and the ensemble sampling over their weights."""
     members = []
     for name in cfg.opponents:
-        if name in SCRIPTED:
-            kind, path = name, None
+        params: dict = {}
+        if name.partition(":")[0] in SCRIPTED:  # 'apf', a zoo attacker, 'weave:amplitude=0.9'
+            (kind, params), path = parse_spec(name), None
         else:
             directory = resolve_snapshot(Path(name).expanduser(), "attacker")
             kind, path = read_meta(directory)["kind"], str(directory.resolve())
         if SIDES[kind] != "attacker":
             raise ValueError(f"opponent {name!r} is a {SIDES[kind]} policy; training opponents "
                              "are attackers")
-        members.append({"name": name, "kind": kind, "path": path})
+        members.append({"name": name, "kind": kind, "path": path, "params": params})
     return members, {"mode": "ensemble", "ensemble": dict(cfg.opponents)}
 
 

@@ -5,10 +5,13 @@ import json
 import numpy as np
 import pytest
 from arboids.envs import EnvConfig
-from arboids.envs.rollout import OutcomeCounts, apf_attacker, boids_defender, play, wilson_interval
+from arboids.envs.rollout import OutcomeCounts, play, wilson_interval
+from arboids.envs.scripted import ScriptedController
 from typer.testing import CliRunner
 
 from arboids.cli import app
+
+BOIDS, APF = ScriptedController("boids"), ScriptedController("apf")
 
 
 def test_wilson_interval_known_values():
@@ -20,15 +23,15 @@ def test_wilson_interval_known_values():
 
 def test_play_is_reproducible_and_batch_size_only_reorders_draws():
     cfg = EnvConfig(agility=2.0)
-    a = play(cfg, boids_defender, apf_attacker, 300, seed=4, batch=128)
-    b = play(cfg, boids_defender, apf_attacker, 300, seed=4, batch=128)
+    a = play(cfg, BOIDS, APF, 300, seed=4, batch=128)
+    b = play(cfg, BOIDS, APF, 300, seed=4, batch=128)
     np.testing.assert_array_equal(a, b)
     assert (a > 0).all()  # every episode ended with an outcome
 
 
 def test_boids_success_falls_with_attacker_agility():
-    slow = OutcomeCounts.from_outcomes(play(EnvConfig(agility=1.5), boids_defender, apf_attacker, 400, 0))
-    fast = OutcomeCounts.from_outcomes(play(EnvConfig(agility=3.0), boids_defender, apf_attacker, 400, 0))
+    slow = OutcomeCounts.from_outcomes(play(EnvConfig(agility=1.5), BOIDS, APF, 400, 0))
+    fast = OutcomeCounts.from_outcomes(play(EnvConfig(agility=3.0), BOIDS, APF, 400, 0))
     assert slow.success_rate > fast.success_rate + 0.3
     assert fast.ci95()[1] < slow.ci95()[0]
 

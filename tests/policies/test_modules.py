@@ -5,8 +5,8 @@ import pytest
 import torch
 from arboids.envs import core
 from arboids.envs.config import EnvConfig
-from arboids.envs.observations import A_APF, A_BOIDS
-from arboids.policies.kinds import MODULES, SCRIPTED, SIDES, module_spec
+from arboids.envs.observations import A_BOIDS
+from arboids.policies.kinds import MODULES, SIDES, module_spec
 from ray.rllib.core.columns import Columns
 
 MODEL = {"hidden": 32}
@@ -75,17 +75,6 @@ def test_vanilla_sac_ignores_s_boids():
     changed[:, 6:14] += 7.0
     torch.testing.assert_close(module.forward_inference({Columns.OBS: obs})[Columns.ACTIONS],
                                module.forward_inference({Columns.OBS: changed})[Columns.ACTIONS])
-
-
-def test_scripted_modules_read_their_action():
-    obs = observations("boids", 3)
-    out = module_spec("boids").build().forward_inference({Columns.OBS: obs})
-    torch.testing.assert_close(out[Columns.ACTIONS_FOR_ENV], obs[:, A_BOIDS])
-    att = observations("apf", 3)
-    out = module_spec("apf").build().forward_inference({Columns.OBS: att})
-    torch.testing.assert_close(out[Columns.ACTIONS_FOR_ENV], att[:, A_APF])
-    with pytest.raises(NotImplementedError):
-        module_spec("apf").build().forward_train({Columns.OBS: att})
 
 
 @pytest.mark.parametrize("better", ["a_drl", "a_boids"])
@@ -211,7 +200,7 @@ def test_critic_action_is_arboids_only():
     torch.testing.assert_close(q["stored"], q["executed"])
 
 
-@pytest.mark.parametrize("kind", sorted(set(MODULES) - set(SCRIPTED)))
+@pytest.mark.parametrize("kind", sorted(MODULES))
 def test_critic_layer_norm_normalises_the_critics_trunk_only(kind):
     """With the switch, each critic's two FC(H) outputs have zero mean and unit variance per
     row before the activation; the actor and the switch-off critics have no LayerNorm."""

@@ -8,12 +8,13 @@ import pytest
 import torch
 from arboids.envs import core
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS, play
+from arboids.envs.rollout import play
+from arboids.envs.scripted import ScriptedController
+from arboids.policies.controllers import controller_for
 from arboids.policies.kinds import SIDES, module_spec
 from arboids.policies.snapshot import (
     META_FILE,
     MODULE_FILE,
-    controller_for,
     export_actor,
     load_controller,
     load_module,
@@ -52,13 +53,18 @@ def test_inference_only_state_round_trips(tmp_path):
 def test_arboids_controller_plays_and_reports_theta(tmp_path):
     save_snapshot(module_spec("arboids", MODEL).build(), "arboids", MODEL, tmp_path)
     controller = controller_for("arboids", tmp_path)
-    codes = play(EnvConfig(horizon_s=2.0), controller, SCRIPTED_ATTACKERS["apf"], episodes=6, seed=0)
+    codes = play(EnvConfig(horizon_s=2.0), controller, ScriptedController("apf"), episodes=6, seed=0)
     assert codes.shape == (6,) and 0 <= controller.mean_theta <= 1
 
 
-def test_scripted_kinds_need_no_directory():
-    assert controller_for("boids") is SCRIPTED_DEFENDERS["boids"]
-    assert controller_for("apf") is SCRIPTED_ATTACKERS["apf"]
+def test_scripted_kinds_need_no_directory_and_learned_ones_take_no_parameters(tmp_path):
+    assert controller_for("boids", side="defender").side == "defender"
+    assert controller_for("weave", params={"amplitude": 0.5}).side == "attacker"
+    with pytest.raises(ValueError, match="plays the attacker side"):
+        controller_for("apf", side="defender")
+    save_snapshot(module_spec("rp", MODEL).build(), "rp", MODEL, tmp_path / "rp")
+    with pytest.raises(ValueError, match="takes no parameters"):
+        controller_for("rp", tmp_path / "rp", params={"gain": 1.0})
 
 
 def test_bad_snapshots_are_refused(tmp_path):
@@ -71,10 +77,10 @@ def test_bad_snapshots_are_refused(tmp_path):
         controller_for("arboids", tmp_path / "rp")
     meta = json.loads((tmp_path / "rp" / META_FILE).read_text())
     (tmp_path / "rp" / META_FILE).write_text(json.dumps({**meta, "kind": "mystery"}))
-    with pytest.raises(ValueError, match="unknown policy kind 'mystery'"):
+    with pytest.raises(ValueError, match="policy kind 'mystery' is unknown"):
         load_module(tmp_path / "rp")
-    with pytest.raises(ValueError, match="unknown policy kind"):
-        save_snapshot(None, "nope", {}, tmp_path / "x")
+    with pytest.raises(ValueError, match="'apf' is scripted"):
+        save_snapshot({}, "apf", {}, tmp_path / "x")
 
 
 def test_export_keeps_the_actor_and_acts_identically(tmp_path):

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import SCRIPTED_ATTACKERS, play
+from arboids.envs.rollout import play
+from arboids.envs.scripted import ScriptedController
 from arboids.policies.snapshot import controller_for
 
 from arboids.training.train import train
@@ -44,7 +45,7 @@ def test_train_writes_metrics_checkpoints_and_resumes(ray_local, tmp_path, monke
     # `arboids evaluate --defender RUN_DIR` path: the run's latest snapshot plays deterministically.
     controller = controller_for("arboids", run_dir)
     cfg = EnvConfig(horizon_s=4.0)
-    codes = [play(cfg, controller, SCRIPTED_ATTACKERS["apf"], 4, seed=3) for _ in range(2)]
+    codes = [play(cfg, controller, ScriptedController("apf"), 4, seed=3) for _ in range(2)]
     np.testing.assert_array_equal(codes[0], codes[1])
 
     # Resume: same directory, a longer budget; steps and updates continue from the checkpoint.
