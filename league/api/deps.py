@@ -9,7 +9,7 @@ from fastapi import Depends, Query, Request, Security, status
 from fastapi.security import HTTPBearer
 
 from ..config import NAME_PATTERN
-from ..errors import Conflict, LeagueError, NotFound, redact
+from ..errors import Conflict, LeagueError, NotFound, Unavailable, redact
 from ..services import leagues
 from .schemas import error_responses
 from .settings import Settings
@@ -37,11 +37,12 @@ def get_league(
 LeagueDep = Annotated[leagues.LeagueHandle, Depends(get_league)]
 
 # What the OpenAPI document lists: a route on one league (LeagueDep), and a POST (TokenRequired).
-LEAGUE_ERRORS = error_responses(400, 404, 409, 422)
-POST_ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422)
+LEAGUE_ERRORS = error_responses(400, 404, 409, 422, 503)
+POST_ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422, 503)
 
 _STATUS = ((NotFound, status.HTTP_404_NOT_FOUND),
            (Conflict, status.HTTP_409_CONFLICT),
+           (Unavailable, status.HTTP_503_SERVICE_UNAVAILABLE),
            (LeagueError, status.HTTP_400_BAD_REQUEST))
 
 

@@ -237,6 +237,7 @@ def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """The `responses` of a route that answers with these error codes."""
     return {code: {"model": ValidationErrorPublic if code == 422 else ErrorPublic,
                    "description": _ERRORS[code]} for code in codes}
+    503: "The league's database cannot be reached or read (the detail says why).",
 
 
 # --- conversions shared by the routes and the CLI's --json output ---------------------------

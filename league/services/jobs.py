@@ -23,9 +23,12 @@ import subprocess
 import sys
 import threading
 import time
+import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+from pydantic import ValidationError
 
 from ..domain.jobs import (
     ACTIVE,
@@ -38,7 +41,14 @@ from ..domain.jobs import (
     read_params,
     stored_params,
 )
-from ..errors import Conflict, LeagueError, NotFound, describe, redact
+from ..errors import (
+    MAX_MESSAGE_CHARS,
+    Conflict,
+    LeagueError,
+    NotFound,
+    describe,
+    redact,
+)
 from ..lock import Holder, hand_over, league_lock, release_job
 from ..storage import repository
 from ..storage.models import Job
@@ -51,6 +61,7 @@ JOBS_DIR = "jobs"
 JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
 RAY_ADDRESS_ENV = "RAY_ADDRESS"
 RAY_ID_PREFIX = "arboids-"  # a Ray job's submission id is this prefix and the job's id
+_TERMINAL_CODES = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")  # colours in Ray's task error text
 LOG_TAIL_LINES = 20
 STOP_WAIT_S = 10.0  # how long a cancel waits for the worker to end before it kills it
 
@@ -183,7 +194,9 @@ def run_job(league: LeagueHandle, job_id: str, on_progress: Progress | None = No
     except BaseException as error:
         cancelled = isinstance(error, JobCancelled | KeyboardInterrupt)
         _end(league, job_id, "cancelled" if cancelled else "failed",
-             "cancelled" if cancelled else f"{type(error).__name__}: {describe(error)}")
+             "cancelled" if cancelled else failure_message(error))
+        if not cancelled:  # after the end, so that the row's log tail never holds it
+            _log_traceback(league, job_id)
         raise
     _end(league, job_id, "succeeded", "done", progress=1.0)
     return result
@@ -242,6 +255,32 @@ def _end(league: LeagueHandle, job_id: str, status: str, message: str, **values)
     return ended
 
 
+def failure_message(error: BaseException) -> str:
+    """Why a job failed, in one short line. An error that a Ray task raised is shown as that
+    error: Ray's wrapper starts with the task's process, pid, node address and a traceback.
+    Only the first line of any message is kept, since what follows is where it happened,
+    not why; the full traceback is in the job's log."""
+    ray_exceptions = sys.modules.get("ray.exceptions")  # loaded by whatever raised a Ray error
+    while (ray_exceptions is not None and isinstance(error, ray_exceptions.RayTaskError)
+           and error.cause is not None and error.cause is not error):
+        error = error.cause
+    if isinstance(error, ValidationError):
+        reason = describe(error)
+    else:
+        lines = _TERMINAL_CODES.sub("", str(error)).strip().splitlines()
+        reason = redact(lines[0], MAX_MESSAGE_CHARS) if lines else type(error).__name__
+    # A refusal's message says all; any other error is named by its kind too.
+    return reason if isinstance(error, LeagueError) else f"{type(error).__name__}: {reason}"
+
+
+def _log_traceback(league: LeagueHandle, job_id: str) -> None:
+    """Append the error being handled, with its traceback, to the job's log."""
+    path = log_path(league, job_id)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", encoding="utf-8", errors="backslashreplace") as log:
+        log.write(traceback.format_exc())
+
+
 def _public(league: LeagueHandle, text: str) -> str:
     """Text served by open GETs: no passwords, no server folders."""
     return redact(text).replace(str(league.config.root.resolve()), "<root>")
@@ -289,15 +328,22 @@ def find_job(root: Path, job_id: str) -> tuple[LeagueHandle, Job]:
     """The job with this id in any league under `root`."""
     if not re.fullmatch(JOB_ID_PATTERN, job_id):
         raise NotFound(f"no job {job_id!r}")
+    unreadable = []
     for name in list_leagues(root):
         try:
             league = open_league(root, name)
-        except LeagueError:
+            with league.sessions() as session:
+                job = repository.get_job(session=session, job_id=job_id)
+        except NotFound:
             continue  # a league without rows yet cannot hold the job
-        with league.sessions() as session:
-            job = repository.get_job(session=session, job_id=job_id)
+        except LeagueError:
+            unreadable.append(name)  # it may hold the job, but it cannot keep the others from it
+            continue
         if job is not None and job.league_id == league.league_id:
             return league, _judged(league, job)
+    if unreadable:
+        raise NotFound(f"no job {job_id!r} in the leagues that can be read "
+                       f"({', '.join(map(repr, unreadable))} cannot be read)")
     raise NotFound(f"no job {job_id!r}")
 
 

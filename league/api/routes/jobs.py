@@ -37,7 +37,7 @@ def get_job(job_id: JobId, settings: SettingsDep) -> JobPublic:
 
 
 @router.delete("/jobs/{job_id}", response_model=JobPublic, dependencies=[TokenRequired],
-               responses=error_responses(400, 401, 403, 404, 409, 422))
+               responses=error_responses(400, 401, 403, 404, 409, 422, 503))
 def cancel_job(job_id: JobId, settings: SettingsDep) -> JobPublic:
     """Cancel a queued or running job: it ends `cancelled`, its worker is stopped and the
     league's lock released; the league resumes from its last snapshot."""

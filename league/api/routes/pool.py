@@ -16,7 +16,7 @@ def list_leagues(settings: SettingsDep) -> list[str]:
 
 
 @router.get("/leagues/{name}", response_model=LeaguePublic,
-            responses=error_responses(404, 409, 422))
+            responses=error_responses(404, 409, 422, 503))
 def league_status(name: Annotated[str, Path(pattern=NAME_PATTERN)],
                   settings: SettingsDep) -> LeaguePublic:
     """Phases, pool size per side and matrix coverage of one league."""
