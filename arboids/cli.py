@@ -8,16 +8,23 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, NoReturn
 
 import typer
 
 from arboids.league.cli import app as league_app
+from arboids.league.cli import image_path
 
 app = typer.Typer(help="ARBoids defenders for multi-USV target defense, in an adversarial league.",
                   no_args_is_help=True, pretty_exceptions_enable=False)
 app.add_typer(league_app, name="league")
 
+
+
+def _refuse(message: str) -> NoReturn:
+    """One red line on stderr and exit code 2: how every command refuses a bad input."""
+    typer.secho(f"error: {message}", err=True, fg=typer.colors.RED)
+    raise typer.Exit(2)
 
 
 def _parse_agilities(text: str) -> list[float]:
@@ -31,22 +38,29 @@ def _parse_agilities(text: str) -> list[float]:
 
 
 def _controller(name: str, side: Literal["defender", "attacker"]):
-    """A scripted controller by name, or a learned one from a snapshot / checkpoint directory."""
-    from arboids.envs.rollout import SCRIPTED_ATTACKERS, SCRIPTED_DEFENDERS
+    """A scripted controller ('boids', 'apf', a zoo attacker such as 'weave' or
+    'weave:amplitude=0.9'), or a learned one from a snapshot / checkpoint directory."""
+    from arboids.envs.scripted import SCRIPTED, parse_spec
+    from arboids.policies.controllers import controller_for
 
-    scripted = SCRIPTED_DEFENDERS if side == "defender" else SCRIPTED_ATTACKERS
-    if name in scripted:
-        return scripted[name]
+    kind = name.partition(":")[0]
+    if kind in SCRIPTED:
+        try:
+            kind, params = parse_spec(name)
+            return controller_for(kind, side=side, params=params)
+        except ValueError as err:
+            raise typer.BadParameter(f"--{side} {name!r}: {err}") from None
     path = Path(name)
     if not path.is_dir():
+        scripted = ", ".join(k for k, policy in SCRIPTED.items() if policy.side == side)
         raise typer.BadParameter(
-            f"--{side} {name!r} is neither a scripted {side} ({', '.join(scripted)}) "
+            f"--{side} {name!r} is neither a scripted {side} ({scripted}) "
             "nor a snapshot or checkpoint directory"
         )
     from arboids.policies.snapshot import load_controller
 
     try:
-        return load_controller(path)
+        return load_controller(path, side)
     except Exception as err:  # a foreign or broken snapshot can fail in any way torch or json allow
         raise typer.BadParameter(f"--{side} {name!r} is not a loadable snapshot: {err}") from None
 
@@ -54,7 +68,9 @@ def _controller(name: str, side: Literal["defender", "attacker"]):
 @app.command()
 def evaluate(
     defender: Annotated[str, typer.Option(help="'boids' or a snapshot/checkpoint directory.")] = "boids",
-    attacker: Annotated[str, typer.Option(help="'apf' or a snapshot directory.")] = "apf",
+    attacker: Annotated[str, typer.Option(help="'apf', a zoo attacker ('weave', "
+                                          "'weave:amplitude=0.9,wavelength=8..12'; docs/zoo.md) "
+                                          "or a snapshot directory.")] = "apf",
     agility: Annotated[str, typer.Option(help="Comma-separated attacker agilities L.")] = "1.5,2.0,2.5,3.0",
     defenders: Annotated[int, typer.Option(min=1, max=64, help="Team size n.")] = 3,
     episodes: Annotated[int, typer.Option(min=1, help="Episodes per agility.")] = 1000,
@@ -63,7 +79,8 @@ def evaluate(
     boids_form: Annotated[str, typer.Option(help="release | paper")] = "release",
     batch: Annotated[int, typer.Option(min=1, help="Episodes simulated at once.")] = 1024,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
-    plot: Annotated[Path | None, typer.Option(help="Save success vs agility to this image.")] = None,
+    plot: Annotated[Path | None, typer.Option(help="Save success vs agility to this image.",
+                                              callback=image_path)] = None,
 ):
     """Success rate (95% Wilson interval) and outcome counts per agility."""
     from pydantic import ValidationError
@@ -145,15 +162,18 @@ def episode(
 
     from arboids.envs import TargetDefenseEnv
     from arboids.envs.render import save_animation, save_trajectory_plot
+    from arboids.envs.rollout import PARAMETER_STREAM, act, episode_params
 
     defend, attack = _controller(defender, "defender"), _controller(attacker, "attacker")
+    param_rng = np.random.default_rng([seed, PARAMETER_STREAM])
+    defend_params, attack_params = (episode_params(c, param_rng, 1) for c in (defend, attack))
     env = TargetDefenseEnv(n_defenders=defenders, agility=agility)
     obs, _ = env.reset(seed=seed)
     infos = {}
     while env.agents:
-        team = defend(np.stack([obs[name] for name in env.defenders])[None])[0]
+        team = act(defend, np.stack([obs[name] for name in env.defenders])[None], defend_params)[0]
         actions = {name: team[i] for i, name in enumerate(env.defenders)}
-        actions["attacker_0"] = attack(obs["attacker_0"][None])[0]
+        actions["attacker_0"] = act(attack, obs["attacker_0"][None], attack_params)[0]
         obs, _, _, _, infos = env.step(actions)
     outcome = infos["attacker_0"]["outcome"]
     out.mkdir(parents=True, exist_ok=True)
@@ -171,16 +191,14 @@ def train(
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/<name>-<time>).")] = None,
 ):
     """Train a defender with RLlib SAC against its config's frozen attacker pool (default APF)."""
-    import yaml
-
     from arboids.league.errors import describe
-    from arboids.training.config import load_config
+    from arboids.training.config import check_fits_memory, load_config
 
-    try:
-        load_config(config)  # a bad config is one line here, before Ray and torch start
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError) as err:
-        typer.secho(f"error: {describe(err)}", err=True, fg=typer.colors.RED)
-        raise typer.Exit(2) from None
+    try:  # a bad config is one line here, before Ray and torch start
+        checked = load_config(config)
+        check_fits_memory(checked, checked.env)
+    except ValueError as err:  # unreadable, not plain YAML, a bad field, or too big to fit
+        _refuse(describe(err))
     from arboids.training.train import train as run_training
 
     typer.echo(f"run directory: {run_training(config, out)}")
@@ -198,13 +216,11 @@ def export(
     from arboids.policies.snapshot import export_actor
 
     if destination.exists():
-        typer.secho(f"error: {destination} exists; give a new directory", err=True, fg=typer.colors.RED)
-        raise typer.Exit(2)
+        _refuse(f"{destination} exists; give a new directory")
     try:
         written = export_actor(source, destination, side=side)
     except (OSError, ValueError, RuntimeError) as err:
-        typer.secho(f"error: {describe(err)}", err=True, fg=typer.colors.RED)
-        raise typer.Exit(2) from None
+        _refuse(describe(err))
     typer.echo(f"actor-only snapshot: {written}")
 
 
@@ -224,20 +240,18 @@ def study(
     Runs on the Ray cluster at RAY_ADDRESS, else on a local one; one CPU per run. Running the
     same command again resumes the study.
     """
-    import yaml
-
     from arboids.league.errors import describe
-    from arboids.training.config import load_config
+    from arboids.training.config import check_fits_memory, load_config
 
     try:
         base = load_config(config)  # a bad config is one line here, before Ray and torch load
+        check_fits_memory(base, base.env)  # each run's differs only in defender, seed, steps
         from arboids.training import study as grid
 
         plan = grid.plan_study(base, grid.parse_defenders(defenders), seeds, steps)
         study_dir = grid.prepare_out(out or Path("runs") / f"{base.name}-study", plan)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError) as err:
-        typer.secho(f"error: {describe(err)}", err=True, fg=typer.colors.RED)
-        raise typer.Exit(2) from None
+    except (OSError, ValueError) as err:
+        _refuse(describe(err))
     from arboids.training.report import report_study
 
     failures = grid.run_study(study_dir, plan, concurrent)
@@ -265,9 +279,10 @@ def serve(
     try:
         run_server(host=host, port=port, root=root)
     except ValidationError as err:
-        typer.secho(f"error: invalid server settings ({describe(err)}); ARBOIDS_API_TOKEN must "
-                    "be at least 16 characters", err=True, fg=typer.colors.RED)
-        raise typer.Exit(2) from None
+        _refuse(f"invalid server settings ({describe(err)}); ARBOIDS_API_TOKEN must be at least "
+                "16 characters")
+    except OSError as err:  # a root that is a file, or that cannot be made or read
+        _refuse(describe(err))
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@
 #   weights (docs/results.md). alpha starts at 0.05, near where a trained run ends (0.01), not
 #   at 1.0, which would first pull the warm-started actor towards noise.
 name: day
-root: leagues
+root: ../leagues   # relative paths in a config are relative to its folder
 env:
   n_defenders: 3
   agility: 2.0
@@ -50,4 +50,4 @@ training:
   curriculum: {enabled: false}
   runners: {envs_per_runner: 64, rollout_fragment_length: 1}
 init:
-  defender: runs/league-init
+  defender: ../runs/league-init

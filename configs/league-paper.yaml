@@ -1,7 +1,7 @@
 # The paper's alternating schedule (SPEC section 7): five phases, 2.5M environment steps in
 # all, defender first; the learner is snapshotted into the pool every 100k steps.
 name: paper
-root: leagues
+root: ../leagues   # relative paths in a config are relative to its folder
 env:
   n_defenders: 3
   agility: 2.0

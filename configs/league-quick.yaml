@@ -1,11 +1,11 @@
 # The README's main job: a small league that finishes in minutes on a 2-core machine.
 # Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
 # frozen pool, then a 20-episode cross-play matrix and the ratings. The defender starts from the
-# shipped ARBoids (policies/pretrained/arboids-quick: docs/results.md says how it was made and
+# shipped ARBoids (pretrained:arboids-quick: docs/results.md says how it was made and
 # what it scores), so its model settings are those it was trained with: quick.yaml's, without
 # the critics' LayerNorm (added after it was made).
 name: quick
-root: leagues
+root: ../leagues   # relative paths in a config are relative to its folder
 env:
   n_defenders: 3
   agility: 2.0
@@ -31,4 +31,4 @@ training:
           theta_init: 0.5, theta_min: 0.2}
   curriculum: {enabled: false}
 init:
-  defender: policies/pretrained/arboids-quick
+  defender: pretrained:arboids-quick   # shipped with the package (policies/pretrained/)

@@ -7,12 +7,15 @@ once, with a message that names it.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
 ACTION_DT = 0.2  # seconds between decisions
 HORIZON_S = {"paper": 60.0, "release": 80.0}
+# Numbers are strict, as the league's are: true is not taken for 1, nor "2.0" for 2.0. Each field
+# says so itself (not the model), so that a YAML or JSON list still makes an agility range.
+StrictNumber = Annotated[float, Strict()]
 
 
 class EnvConfig(BaseModel):
@@ -20,8 +23,8 @@ class EnvConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    n_defenders: int = Field(3, ge=1, le=64, description="Team size n (any n >= 1).")
-    agility: float | tuple[float, float] = Field(
+    n_defenders: int = Field(3, strict=True, ge=1, le=64, description="Team size n (any n >= 1).")
+    agility: StrictNumber | tuple[StrictNumber, StrictNumber] = Field(
         2.0,
         description="Attacker/defender thrust ratio L_agi: a number, or [low, high] sampled "
         "uniformly per episode.",
@@ -35,20 +38,20 @@ class EnvConfig(BaseModel):
         "release", description="Boids force equations: the authors' release (default) or eqs. 9-12."
     )
     horizon_s: float | None = Field(
-        None, gt=0, description="Episode length in seconds; default from the protocol (60 / 80)."
+        None, strict=True, gt=0, description="Episode length in seconds; default from the protocol (60 / 80)."
     )
     obs_noise_distance: float = Field(
-        0.0, ge=0, description="Std (m) of Gaussian noise on the distances of s_AT."
+        0.0, strict=True, ge=0, description="Std (m) of Gaussian noise on the distances of s_AT."
     )
     obs_noise_bearing: float = Field(
-        0.0, ge=0, description="Std (rad) of Gaussian noise on the bearings of s_AT."
+        0.0, strict=True, ge=0, description="Std (rad) of Gaussian noise on the bearings of s_AT."
     )
-    current_std_xy: float = Field(0.2, ge=0, description="Std (m/s) of the random current.")
-    current_std_yaw: float = Field(0.02, ge=0, description="Std (rad/s) of the yaw current.")
-    apf_noise: float = Field(0.3, ge=0, description="Std of the APF attacker's force noise.")
-    formation_reward: bool = Field(True, description="Include r_form in the defender reward.")
+    current_std_xy: float = Field(0.2, strict=True, ge=0, description="Std (m/s) of the random current.")
+    current_std_yaw: float = Field(0.02, strict=True, ge=0, description="Std (rad/s) of the yaw current.")
+    apf_noise: float = Field(0.3, strict=True, ge=0, description="Std of the APF attacker's force noise.")
+    formation_reward: bool = Field(True, strict=True, description="Include r_form in the defender reward.")
     attacker_range_weight: float = Field(
-        0.1, ge=0, le=1, description="Weight of the attacker's range penalty -w |x_A| per step "
+        0.1, strict=True, ge=0, le=1, description="Weight of the attacker's range penalty -w |x_A| per step "
         "(release: 0.1). At 0.1 it outweighs the -100 of a capture in 76% of the states APF "
         "visits, so being captured pays (benchmarks/reward_scale.py --side attacker).")
 

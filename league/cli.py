@@ -19,12 +19,14 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 from pydantic import ValidationError
 
-from .config import ConfigError, load_league_config
+from arboids.config_files import ConfigError
+
+from .config import load_league_config
 from .domain.jobs import Evaluate, Exploit, FillMatrix, JobParams, RunPhases
 from .errors import LeagueError, describe, field_errors
 from .lock import LeagueLocked
@@ -180,7 +182,8 @@ def show_status(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
 @app.command("pool")
 @_friendly
 def list_pool(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
-         side: Annotated[str | None, typer.Option(help="defender or attacker.")] = None,
+         side: Annotated[Literal["defender", "attacker"] | None, typer.Option(
+             help="Only this side's members.")] = None,
          as_json: JsonOption = False) -> None:
     """The frozen pool: scripted members, snapshots and imports."""
     members = pool.pool(leagues.open_league(root, league), side)
@@ -239,7 +242,9 @@ def show_matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
            = False,
            episodes: Annotated[int | None, typer.Option(
                help="Episodes per cell to reach with --fill.")] = None,
-           plot: Annotated[Path | None, typer.Option(help="Write a heatmap PNG here.")] = None,
+           plot: Annotated[Path | None, typer.Option(
+               help="Write a heatmap image here (PNG, SVG, PDF, ...: by its suffix).",
+               callback=image_path)] = None,
            as_json: JsonOption = False, detach: DetachOption = False) -> None:
     """The cross-play matrix: defender success rate for each defender x attacker cell."""
     params = _params(FillMatrix, episodes=episodes)  # checked with or without --fill
@@ -263,6 +268,22 @@ def show_matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
         cells = [current.cell(d, a) for a in current.attackers]
         typer.echo(f"{d.name:24s}" + " ".join(
             f"{_rate(c.counts.success_rate if c else math.nan):>{width}s}" for c in cells))
+
+
+def image_path(path: Path | None) -> Path | None:
+    """A --plot option's file, checked before any work is done: matplotlib takes the image
+    format from the suffix (and writes "x" to "x.png"), and the file's folder must exist."""
+    if path is None:
+        return None
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    formats = FigureCanvasAgg.get_supported_filetypes()
+    if path.suffix[1:].lower() not in formats:
+        raise typer.BadParameter(f"{path}: the suffix names the image format, one of "
+                                 f"{', '.join(sorted(formats))}")
+    if path.is_dir() or not path.parent.is_dir():
+        raise typer.BadParameter(f"{path}: name a file in an existing folder")
+    return path
 
 
 def _plot_matrix(current: matrix.Matrix, path: Path) -> None:

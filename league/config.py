@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
+from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-import yaml
 from arboids.envs.config import EnvConfig
 from pydantic import (
     AfterValidator,
@@ -23,9 +22,13 @@ from pydantic import (
     ConfigDict,
     Field,
     WithJsonSchema,
+    field_validator,
     model_validator,
 )
+from sqlalchemy import make_url
+from sqlalchemy.exc import ArgumentError
 
+from arboids.config_files import read_config_mapping
 from arboids.training.config import TrainingSettings
 
 NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
@@ -37,12 +40,12 @@ Side = Literal["defender", "attacker"]
 # The league's own numbers are strict (no true for 1, no "10" for 10), as its JSON schema says.
 # Upper bounds: counts and seeds are stored in 32-bit integer columns (PostgreSQL's INTEGER), and
 # round r of a cell is stored under seed + r, so seeds stay far enough below 2**31 for every round.
-MAX_INTEGER = 2**31 - 1  # any integer anywhere in a league config
 MAX_ENV_STEPS = 1_000_000_000
 MAX_EPISODES = 1_000_000
 MAX_SEED = 2**30
 MAX_SNAPSHOT_EPISODES = 10_000  # played inside the training process at every snapshot
 MAX_PATH_LENGTH = 4096  # Linux's PATH_MAX
+PRETRAINED = "pretrained:"  # a start shipped with the package: pretrained:NAME
 
 
 def _valid_name(value: str) -> str:
@@ -127,6 +130,40 @@ def _valid_source(value: str) -> str:
     # No path the OS takes holds a NUL; refused here rather than as an odd error at creation.
     if "\0" in value:
         raise ValueError("a path cannot hold a NUL character")
+    if value.startswith(PRETRAINED) and not re.fullmatch(NAME_PATTERN,
+                                                         value.removeprefix(PRETRAINED)):
+        raise ValueError(f"{PRETRAINED}NAME names a shipped policy by a valid name")
+    return value
+
+
+def shipped_policy(name: str) -> Path:
+    """The directory of the policy shipped as `pretrained:NAME`, wherever the package is
+    installed (its files are package data of arboids.policies)."""
+    return Path(str(resources.files("arboids.policies").joinpath("pretrained", name)))
+
+
+def _memory_database(url) -> bool:
+    return (url.database in (None, "", ":memory:") or url.database.startswith("file::memory:")
+            or url.query.get("mode") == "memory")
+
+
+def check_database_url(value: str) -> str:
+    """`value` if it can hold a league: a SQLite file or a PostgreSQL database.
+
+    An in-memory SQLite database is refused: every connection gets its own empty one, so the
+    rows written at creation are gone for the next request and for the job's process. The
+    message never repeats the URL, which may hold a password.
+    """
+    try:
+        url = make_url(value)
+    except ArgumentError:
+        raise ValueError("not a database URL: use sqlite:///PATH or postgresql://...") from None
+    if url.get_backend_name() not in ("sqlite", "postgresql", "postgres"):
+        raise ValueError(f"a league is stored in SQLite or PostgreSQL, not "
+                         f"{url.get_backend_name()!r}")
+    if url.get_backend_name() == "sqlite" and _memory_database(url):
+        raise ValueError("an in-memory SQLite database cannot hold a league (each connection "
+                         "sees its own, empty one): name a file, sqlite:///PATH")
     return value
 
 
@@ -139,9 +176,11 @@ class InitConfig(_Section):
     """Where the learners start instead of from scratch (`league/warm_start.py`).
 
     A value that is a valid member name names a member of this league's pool (one imported
-    after `arboids league init`, say); anything else is a path: a run directory (its latest
+    after `arboids league init`, say); `pretrained:NAME` names a policy shipped with the
+    package (`policies/pretrained/NAME`); anything else is a path: a run directory (its latest
     checkpoint), a checkpoint, `RUN_DIR/best` or a snapshot directory. Write `./NAME` for a
-    directory whose name is also a valid member name.
+    directory whose name is also a valid member name. A relative path read from a config file
+    is relative to that file's folder (`load_league_config`).
     """
 
     defender: InitSource | None = Field(
@@ -159,6 +198,41 @@ class InitConfig(_Section):
         """Whether `source` names a pool member rather than a path."""
         return re.fullmatch(NAME_PATTERN, source) is not None
 
+    @staticmethod
+    def path_of(source: str) -> Path:
+        """The directory a source that is not a member names."""
+        if source.startswith(PRETRAINED):
+            return shipped_policy(source.removeprefix(PRETRAINED))
+        return Path(source).expanduser()
+
+
+ParamValue = float | tuple[float, float]
+
+
+class ScriptedAttackerConfig(_Section):
+    """A scripted attacker (`arboids.envs.scripted`, docs/zoo.md): its kind, and a value or a
+    [low, high] range drawn per episode for each parameter it names (the rest keep their
+    default ranges)."""
+
+    kind: str = Field(description="A scripted attacker kind: apf or a zoo strategy.")
+    name: Name | None = Field(None, description="Its name in the league (default: the kind).")
+    params: dict[str, ParamValue] = Field(default_factory=dict, max_length=16)
+
+    @model_validator(mode="after")
+    def _a_scripted_attacker(self):
+        from arboids.envs.scripted import SCRIPTED, check_params
+
+        if SCRIPTED.get(self.kind) is None or SCRIPTED[self.kind].side != "attacker":
+            attackers = sorted(k for k, p in SCRIPTED.items() if p.side == "attacker")
+            raise ValueError(f"{self.kind!r} is not a scripted attacker; expected one of "
+                             f"{attackers}")
+        check_params(self.kind, self.params)
+        return self
+
+    @property
+    def member_name(self) -> str:
+        return self.name or self.kind
+
 
 class LeagueConfig(_Section):
     """A league: its name and storage, env, phases, sampling, evaluation and training."""
@@ -167,7 +241,8 @@ class LeagueConfig(_Section):
     root: Path = Field(Path("leagues"), description="Folder that holds one directory per league.")
     database_url: str | None = Field(
         None, description="SQLAlchemy URL; default a SQLite file league.db in the league "
-        "directory. A postgresql:// URL uses psycopg 3.")
+        "directory, where a relative sqlite:///PATH lies too. A postgresql:// URL uses "
+        "psycopg 3.")
     env: EnvConfig = Field(default_factory=EnvConfig, description="The environment.")
     phases: list[PhaseConfig] = Field(min_length=1, description="Phases, run in order.")
     sampling: SamplingConfig = Field(default_factory=SamplingConfig,
@@ -179,10 +254,23 @@ class LeagueConfig(_Section):
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
     init: InitConfig = Field(default_factory=InitConfig,
                              description="Where each learner starts (both optional).")
+    zoo: list[ScriptedAttackerConfig] = Field(
+        default_factory=list, max_length=64, description="Scripted attackers that join the "
+        "attacker pool at init: defender learners train against them like any member, and "
+        "they take part in the matrix and the ratings.")
+    gauntlet: list[ScriptedAttackerConfig] = Field(
+        default_factory=list, max_length=64, description="Evaluation-only attackers: every "
+        "defender snapshot plays each of them on the evaluation seeds (evaluations.csv, "
+        "phases.png), and no learner ever trains against them.")
     training: TrainingSettings = Field(
         default_factory=TrainingSettings, description="How each learner trains: the same "
         "typed section `arboids train` reads (seed, defender, model, sac, curriculum, "
         "runners). The league owns the env, the step budgets (phases) and the opponents.")
+
+    @field_validator("database_url")
+    @classmethod
+    def _database_holds_a_league(cls, value: str | None) -> str | None:
+        return None if value is None else check_database_url(value)
 
     @model_validator(mode="after")
     def _one_defender_start(self):
@@ -190,6 +278,15 @@ class LeagueConfig(_Section):
         if self.init.defender is not None and self.training.prior.clone_steps:
             raise ValueError("init.defender and training.prior.clone_steps both give the "
                              "defender its start; set one of them")
+        return self
+
+    @model_validator(mode="after")
+    def _scripted_names_are_unique(self):
+        names = ["boids", "apf"] + [a.member_name for a in self.zoo + self.gauntlet]
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise ValueError(f"zoo and gauntlet names must be unique and differ from boids and "
+                             f"apf; repeated: {repeated} (give each a name:)")
         return self
 
     @model_validator(mode="after")
@@ -222,7 +319,28 @@ class LeagueConfig(_Section):
 
     @property
     def resolved_database_url(self) -> str:
-        return self.database_url or f"sqlite:///{(self.directory / DATABASE_FILE).resolve()}"
+        """The URL to open. A relative SQLite path lies in the league directory, so that every
+        process finds the same file, whichever folder it runs in."""
+        if self.database_url is None:
+            return f"sqlite:///{(self.directory / DATABASE_FILE).resolve()}"
+        url = make_url(self.database_url)
+        if url.get_backend_name() != "sqlite" or Path(url.database).is_absolute():
+            return self.database_url
+        return url.set(database=str((self.directory / url.database).resolve())).render_as_string(
+            hide_password=False)
+
+    def anchored(self, folder: Path) -> LeagueConfig:
+        """This config with its relative paths (`root`, `init`'s paths) taken from `folder`,
+        the folder of the file it was read from, not from wherever the process runs."""
+        folder = Path(folder).absolute()
+        starts = {side: source if source is None or InitConfig.is_member(source)
+                  or source.startswith(PRETRAINED) else str(folder / Path(source).expanduser())
+                  for side, source in (("defender", self.init.defender),
+                                       ("attacker", self.init.attacker))}
+        # The root is resolved for the messages that show it; a start is not, since the links
+        # on its way are what the warm start checks.
+        return self.model_copy(update={"root": (folder / self.root).resolve(),
+                                       "init": InitConfig(**starts)})
 
     @property
     def total_env_steps(self) -> int:
@@ -234,53 +352,11 @@ class LeagueConfig(_Section):
         return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
 
 
-class ConfigError(ValueError):
-    """A config file that cannot be read, is not YAML, or holds something no field accepts."""
-
-
-def plain_value_problems(data: Any, where: str = "") -> list[str]:
-    """What in a config document no field should take: non-finite numbers (NaN, .inf, 1e400),
-    integers beyond MAX_INTEGER, and text that cannot be written back as UTF-8 (a lone
-    surrogate). Checked over the whole document, the env and training sections included."""
-    if isinstance(data, dict):
-        # A key is shown escaped: a lone surrogate in a message would itself be unencodable.
-        return [problem for key, value in data.items()
-                for problem in (plain_value_problems(key, where) + plain_value_problems(
-                    value, f"{where}{str(key).encode('utf-8', 'backslashreplace').decode()}."))]
-    if isinstance(data, list):
-        return [problem for index, value in enumerate(data)
-                for problem in plain_value_problems(value, f"{where}{index}.")]
-    field = where.rstrip(".") or "the document"
-    if isinstance(data, float) and not math.isfinite(data):
-        return [f"{field}: {data} is not a finite number"]
-    if isinstance(data, int) and not isinstance(data, bool) and abs(data) > MAX_INTEGER:
-        return [f"{field}: integers must be at most {MAX_INTEGER:,} in size"]
-    if isinstance(data, str):
-        try:
-            data.encode("utf-8")
-        except UnicodeEncodeError:
-            return [f"{field}: the text is not valid Unicode (a lone surrogate)"]
-    return []
-
-
 def load_league_config(path: str | Path) -> LeagueConfig:
-    """Read and validate a league YAML file.
+    """Read and validate a league YAML file; its relative paths are relative to its folder.
 
     Raises `ConfigError` for a file that cannot be read or parsed, is not a mapping, or holds a
     value no field takes, and `pydantic.ValidationError` (naming the field) for a bad field.
     """
-    try:
-        with open(path, encoding="utf-8") as handle:
-            data = yaml.safe_load(handle)
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path}: cannot read it ({getattr(error, 'strerror', None) or error})") \
-            from None
-    except yaml.YAMLError as error:  # malformed, or a tag safe_load refuses (!!python/object)
-        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: a league config must be a mapping, got "
-                          f"{'an empty file' if data is None else type(data).__name__}")
-    problems = plain_value_problems(data)
-    if problems:
-        raise ConfigError(f"{path}: {'; '.join(problems)}")
-    return LeagueConfig.model_validate(data)
+    data = read_config_mapping(path, "a league config")
+    return LeagueConfig.model_validate(data).anchored(Path(path).parent)

@@ -20,16 +20,19 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .services import leagues, pool
 from .services.leagues import LeagueHandle
-from .storage.models import PoolMember
 
 if TYPE_CHECKING:  # torch and RLlib load only where a snapshot is evaluated
     from arboids.envs.rollout import OutcomeCounts
+    from arboids.policies.controllers import Member
     from ray.rllib.core.rl_module.rl_module import RLModule
+
+    from .config import ScriptedAttackerConfig
 
 PROGRESS_FILE = "phases.csv"
 PROGRESS_COLUMNS = ["phase", "side", "phase_steps", "episodes", "defender_success", "capture",
@@ -71,34 +74,39 @@ def record_training(league: LeagueHandle, phase_index: int, side: str, phase_ste
     return success
 
 
-def snapshot_opponents(league: LeagueHandle, side: str) -> dict[str, PoolMember]:
-    """What a snapshot of `side` is evaluated against: {"scripted": ..., "frozen": ...}.
+def snapshot_opponents(league: LeagueHandle, side: str) -> list[tuple[str, Member]]:
+    """What a snapshot of `side` is evaluated against, as (against, player) pairs.
 
-    The scripted policy of the other side, and the newest member of the other side's pool,
-    which is left out while it is that scripted policy.
+    "scripted": the other side's scripted policy (APF or Boids); "frozen": the newest learned
+    member of the other side's pool, once there is one; "gauntlet": for a defender, each of
+    the config's evaluation-only attackers.
     """
     other = "attacker" if side == "defender" else "defender"
     scripted = next(name for name, member_side, _ in leagues.SCRIPTED_MEMBERS
                     if member_side == other)
-    opponents = {"scripted": pool.get_member(league, scripted)}
-    newest = pool.pool(league, other)[-1]
-    if newest.name != scripted:
-        opponents["frozen"] = newest
+    opponents = [("scripted", pool.player(league, pool.get_member(league, scripted)))]
+    learned = [member for member in pool.pool(league, other) if member.path is not None]
+    if learned:
+        opponents.append(("frozen", pool.player(league, learned[-1])))
+    if side == "defender":
+        opponents += [("gauntlet", gauntlet_player(attacker)) for attacker in league.config.gauntlet]
     return opponents
 
 
+def gauntlet_player(attacker: ScriptedAttackerConfig) -> Member:
+    from arboids.policies.controllers import Member
+
+    return Member(attacker.member_name, attacker.kind, None, attacker.params)
+
+
 def evaluate_learner(league: LeagueHandle, module: RLModule, side: str,
-                     opponent: PoolMember) -> OutcomeCounts:
+                     opponent: Member) -> OutcomeCounts:
     """`evaluation.snapshot_episodes` episodes of the learner's `module` (deterministic) against
     `opponent`, from `evaluation.seed` on the league's env: their OutcomeCounts."""
     from arboids.envs.rollout import OutcomeCounts, play
     from arboids.policies.snapshot import ModuleController
 
-    from .evaluation import build_controller
-
-    path = league.path_of(opponent)
-    other = build_controller(opponent.kind, None if path is None else str(path.resolve()),
-                             opponent.side)
+    other = opponent.controller("attacker" if side == "defender" else "defender")
     learner = ModuleController(module)
     defender, attacker = (learner, other) if side == "defender" else (other, learner)
     settings = league.config.evaluation
@@ -116,12 +124,12 @@ def record_snapshot_evaluations(league: LeagueHandle, module: RLModule, side: st
     if any(row["member"] == member for row in read_rows(path)):
         return []  # evaluated before a crash
     rows = []
-    for against, opponent in snapshot_opponents(league, side).items():
+    for against, opponent in snapshot_opponents(league, side):
         counts = evaluate_learner(league, module, side, opponent)
         rows.append({
             "phase": phase_index, "side": side, "member": member, "phase_steps": phase_steps,
             "league_steps": league.config.steps_before(phase_index) + phase_steps,
-            "against": against, "opponent": opponent.name, "episodes": counts.episodes,
+            "against": against, "opponent": opponent.member_id, "episodes": counts.episodes,
             "defender_success": counts.success_rate,
             # The attacker wins by reaching the target or, under the release rule, by getting
             # past every defender; a collision is the defenders' loss, not the attacker's win.
@@ -129,6 +137,16 @@ def record_snapshot_evaluations(league: LeagueHandle, module: RLModule, side: st
             **{name: getattr(counts, name) for name in OUTCOMES}})
     append_rows(path, EVALUATION_COLUMNS, rows)
     return rows
+
+
+def gauntlet_summary(rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Per defender snapshot: its mean and worst defender success over the gauntlet rows."""
+    by_member: dict[str, list[float]] = {}
+    for row in rows:
+        if row["against"] == "gauntlet":
+            by_member.setdefault(row["member"], []).append(float(row["defender_success"]))
+    return {member: {"mean": sum(rates) / len(rates), "worst": min(rates)}
+            for member, rates in by_member.items()}
 
 
 # The panels, each read the same way from a training row and an evaluation row.
@@ -156,15 +174,39 @@ def latest_attempts(rows: list[dict]) -> list[dict]:
     return kept
 
 
+def _readable(row: dict, integers: tuple[str, ...]) -> bool:
+    """Whether every number the curves read from `row` parses and is finite: a line edited by
+    hand (or cut short) is left out of the curves rather than failing the page or the plot."""
+    try:
+        numbers = [int(row[key]) for key in integers] + [value_of(row) for _, value_of in PANELS]
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        return False
+    return all(math.isfinite(number) for number in numbers)
+
+
 def curve_rows(league: LeagueHandle) -> dict[str, list[dict]]:
     """The rows each series of SERIES draws, by its key, each with its "league_steps"."""
     config = league.config
-    training = latest_attempts(read_rows(league.directory / PROGRESS_FILE))
+    training = latest_attempts([row for row in read_rows(league.directory / PROGRESS_FILE)
+                                if _readable(row, ("phase", "phase_steps"))])
     for row in training:
         row["league_steps"] = config.steps_before(int(row["phase"])) + int(row["phase_steps"])
     rows = {"training": training}
     for row in read_rows(league.directory / EVALUATIONS_FILE):
-        rows.setdefault(row["against"], []).append(row)
+        if _readable(row, ("phase", "league_steps")):
+            rows.setdefault(row["against"], []).append(row)
+    by_member: dict[str, list[dict]] = {}
+    for row in rows.pop("gauntlet", []):
+        by_member.setdefault(row["member"], []).append(row)
+    for member_rows in by_member.values():
+        # The worst cell as it is, and the mean as the sum of the cells' episodes.
+        rows.setdefault("gauntlet-worst", []).append(
+            min(member_rows, key=lambda row: float(row["defender_success"])))
+        total = {name: sum(int(row[name]) for row in member_rows)
+                 for name in ("episodes", *OUTCOMES)}
+        rows.setdefault("gauntlet-mean", []).append({
+            **member_rows[0], **total,
+            "defender_success": (total["capture"] + total["timeout"]) / total["episodes"]})
     return rows
 
 

@@ -2,7 +2,7 @@
 
 Whatever changes a league's files or rows beyond a single request holds `league_lock`: creating
 it, running its phases, filling its matrix, evaluating, probing, importing. A second writer is
-refused at once with `LeagueLocked`, which names the holder.
+refused at once with `LeagueLocked`, which names the holder's job (never its pid or host).
 
 The file `writer.lock` holds one record, `<pid> <host>` or `<pid> <host> <job id>` when the
 writer is a league job, and is emptied on release. A record whose process is gone is stale and
@@ -64,9 +64,6 @@ class Holder:
             pass  # it exists, under another user
         return not _is_zombie(self.pid)
 
-    def __str__(self) -> str:
-        return f"pid {self.pid} on {self.host}" + (f" (job {self.job})" if self.job else "")
-
 
 def _is_zombie(pid: int) -> bool:
     """Killed but not reaped yet by its parent (as a job is until the API's watcher waits for
@@ -124,8 +121,8 @@ def _acquire(directory: Path, job: str | None) -> None:
     me = Holder.this_process(job)
     with _held_guard:
         if directory in _held:
-            raise LeagueLocked(f"league {directory.name!r} is being written by another request "
-                               f"of this process ({me}); try again when it is done")
+            raise LeagueLocked(f"another request is writing league {directory.name!r}; try "
+                               f"again when it is done")
         with _record(directory) as record:
             holder = _read(record)
             # Free, or this process's own plain record, or the record handed to our job: ours.
@@ -133,12 +130,20 @@ def _acquire(directory: Path, job: str | None) -> None:
             ours = holder is None or (holder.job is None and holder.is_process(me)) or (
                 job is not None and holder.job == job)
             if not ours and holder.is_alive():
-                raise LeagueLocked(
-                    f"league {directory.name!r} is being written by {holder} (a league job, "
-                    f"or an import); try again when it is done, or, if that process is gone, "
-                    f"delete {LOCK_FILE} in the league directory")
+                raise LeagueLocked(_refusal(directory.name, holder))
             _write(record, me)
         _held.add(directory)
+
+
+def _refusal(league: str, holder: Holder) -> str:
+    """Why a writer is refused, naming the job that holds the league, never a pid or a host:
+    the message reaches clients of the API, which the server's processes are none of."""
+    if holder.job is not None:
+        return (f"another job is writing league {league!r} (job {holder.job}); try again when "
+                f"it has ended, or cancel it")
+    return (f"another process is writing league {league!r} (an import, or the league's "
+            f"creation); try again when it is done, or, if that process is gone, delete "
+            f"{LOCK_FILE} in the league directory (it names the process)")
 
 
 def _release(directory: Path, job: str | None) -> None:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from arboids.policies.controllers import Member
 from arboids.policies.kinds import other_side
 from tqdm import tqdm
 
@@ -57,8 +58,7 @@ def opponents_of(league: LeagueHandle, side: str, names: list[str] | None = None
     members = pool.pool(league, other_side(side))
     if names is not None:
         members = [m for m in members if m.name in names]
-    return [{"name": m.name, "kind": m.kind,
-             "path": None if m.path is None else str(league.path_of(m).resolve())} for m in members]
+    return [pool.player(league, m).as_dict() for m in members]
 
 
 def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict], seed_offset: int,
@@ -319,9 +319,9 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int,
                       probe, probe_of=defender, env_steps=algo.env_steps)
     finally:
         algo.stop()
-    path = None if member.path is None else str(league.path_of(member).resolve())
-    cells = [CellSpec(defender, member.kind, path, "apf", "apf", None),
-             CellSpec(defender, member.kind, path, "probe", "attacker_sac", str(probe.resolve()))]
+    player = pool.player(league, member)
+    cells = [CellSpec(player, Member("apf", "apf")),
+             CellSpec(player, Member("probe", "attacker_sac", str(probe.resolve())))]
     evaluation = league.config.evaluation
     results = {r.attacker_id: r.counts for r in evaluate_cells(
         cells, evaluation.episodes_per_cell, evaluation.seed, league.config.env)}

@@ -92,7 +92,7 @@ def check_sources(config: LeagueConfig) -> dict[str, Path]:
         if source is None:
             continue
         if not InitConfig.is_member(source):
-            found[side] = _checked_snapshot(config, side, Path(source).expanduser())
+            found[side] = _checked_snapshot(config, side, InitConfig.path_of(source))
         elif source in SCRIPTED_NAMES:
             raise LeagueError(f"init.{side}: {source!r} is scripted and has no weights "
                                       f"to start from")
@@ -102,7 +102,7 @@ def check_sources(config: LeagueConfig) -> dict[str, Path]:
 def _checked_snapshot(config: LeagueConfig, side: str, path: Path) -> Path:
     where = f"init.{side}"
     if not path.is_dir():
-        raise LeagueError(f"{where}: {path} is not a directory")
+        raise LeagueError(f"{where}: {config.init.source(side)} is not a directory")
     try:
         directory = resolve_snapshot(path, side)
     except FileNotFoundError as error:

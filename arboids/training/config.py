@@ -8,17 +8,27 @@ curriculum's range when it is on.
 
 from __future__ import annotations
 
+import math
+import os
 from pathlib import Path
 from typing import Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from arboids.config_files import read_config_mapping
 from arboids.envs.config import EnvConfig
+from arboids.envs.observations import defender_obs_dim
+
+# Fixed upper bounds; whether a config's buffer and networks fit this machine's memory is
+# `check_fits_memory`'s question, asked before a run or a league starts.
+MAX_HIDDEN = 4096
+MAX_BATCH = 65_536
+MAX_BUFFER = 100_000_000
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # Strict: true is not taken for 1, nor "10" for 10, nor 2.5 for a count.
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class ModelSettings(_Section):
@@ -31,7 +41,8 @@ class ModelSettings(_Section):
         return self
 
 
-    hidden: int = Field(512, ge=8, description="H: embeddings are H/2 and H/4, decision layers H.")
+    hidden: int = Field(512, ge=8, le=MAX_HIDDEN,
+                        description="H: embeddings are H/2 and H/4, decision layers H.")
     log_std_min: float = Field(-20.0, description="Lower clamp of the Gaussian's log-std.")
     log_std_max: float = Field(2.0, description="Upper clamp of the Gaussian's log-std.")
     theta_noise: float = Field(0.1, ge=0, description="ARBoids: std of the exploration noise on theta.")
@@ -78,8 +89,9 @@ class SACSettings(_Section):
         "* avg + (1 - eval_polyak) * current, so 0.9 averages over about 10k env steps. It "
         "starts from the learner's weights at its first iteration (after a prior clone, a warm "
         "start or a restore).")
-    batch_size: int = Field(4096, ge=1, description="Transitions per gradient update.")
-    buffer_size: int = Field(1_000_000, ge=1, description="Replay capacity in transitions.")
+    batch_size: int = Field(4096, ge=1, le=MAX_BATCH, description="Transitions per gradient update.")
+    buffer_size: int = Field(1_000_000, ge=1, le=MAX_BUFFER,
+                             description="Replay capacity in transitions.")
     warmup_steps: int = Field(50_000, ge=0, description="Env steps before learning starts "
                               "(release: 50k of uniform random actions).")
     warmup_actions: Literal["uniform", "policy"] = Field(
@@ -131,14 +143,14 @@ class RunnerSettings(_Section):
                                  "advances at once (one module forward serves all of them).")
     rollout_fragment_length: int = Field(1, ge=1, le=1000, description="Batched steps per sample "
                                          "call; each call yields B x this many env steps.")
-    steps_per_iteration: int = Field(1000, ge=1, description="Env steps (at least) per "
+    steps_per_iteration: int = Field(1000, ge=1, le=1_000_000, description="Env steps (at least) per "
                                      "`algo.train()` iteration: the trainer's reporting grain.")
     torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads of the training "
                                "process. 1 by default: on the shared 2-core box two threads made "
                                "an update ~10x slower under load (docs/benchmarks.md).")
     device: Literal["auto", "cpu", "cuda"] = Field(
         "auto", description="Where the learner runs: auto picks cuda when torch sees a GPU.")
-    update_threads: Literal[1, 2] = Field(2, description="Threads of one SAC update: 2 runs its "
+    update_threads: int = Field(2, ge=1, le=2, description="Threads of one SAC update: 2 runs its "
                                           "critics' half and its actor's half at once, 1 in turn; "
                                           "the arithmetic is the same, bit for bit "
                                           "(docs/benchmarks.md). A study's trial reserves this "
@@ -252,7 +264,9 @@ class TrainConfig(TrainingSettings):
     opponents: dict[str, float] = Field(
         default_factory=lambda: {"apf": 1.0}, min_length=1,
         description="The frozen attacker pool and its mixing weights (an ensemble): each key is "
-        "'apf' or the directory of an attacker snapshot; each episode draws one member.")
+        "'apf', a zoo attacker ('weave', or with parameters 'weave:amplitude=0.9,wavelength="
+        "8..12'; docs/zoo.md) or the directory of an attacker snapshot; each episode draws one "
+        "member, and a zoo member's parameters are drawn per episode.")
     evaluation: EvalSettings = Field(default_factory=EvalSettings)
 
     @field_validator("opponents")
@@ -278,8 +292,52 @@ def agility_range(curriculum: CurriculumSettings, env: EnvConfig, step: int,
 
 
 def load_config(path: Path) -> TrainConfig:
-    """Read and validate a YAML training config."""
-    data = yaml.safe_load(Path(path).read_text()) or {}
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: a training config must be a mapping, got {type(data).__name__}")
-    return TrainConfig.model_validate(data)
+    """Read and validate a YAML training config (an empty file is all defaults).
+
+    Raises `ConfigError` for a file that cannot be read or parsed, or is not a plain mapping,
+    and `pydantic.ValidationError` (naming the field) for a bad field.
+    """
+    return TrainConfig.model_validate(read_config_mapping(path, "a training config",
+                                                          empty_is_defaults=True))
+
+
+def memory_estimate(settings: TrainingSettings, env: EnvConfig) -> int:
+    """Bytes a learner of `settings` on `env` needs at least: a rough floor, not a measure.
+
+    - the replay buffer: float32 rows of observation, next observation, stored action (at most
+      ARBoids' a_DRL and theta), reward and done, a defender's row being the widest;
+    - the rows one sample's updates draw at once (`update_learner`);
+    - the networks: about 34 H^2 floats for the actor, the twin critics and their targets,
+      with the gradients and Adam's two moments, on each learner;
+    - one SAC batch's activations, about 16 H floats per row.
+    """
+    sac, runners, hidden = settings.sac, settings.runners, settings.model.hidden
+    row = 4 * (2 * defender_obs_dim(env.n_defenders) + 3 + 2)
+    updates = math.ceil(runners.envs_per_runner * runners.rollout_fragment_length
+                        * sac.updates_per_step)
+    networks = 4 * 34 * hidden**2 * runners.learners
+    activations = 4 * 16 * hidden * sac.batch_size
+    return sac.buffer_size * row + updates * sac.batch_size * row + networks + activations
+
+
+def machine_memory() -> int:
+    """Bytes of memory this process may use: the machine's, or its cgroup's limit if lower."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+    except OSError:
+        return total
+    return min(total, int(limit)) if limit.isdigit() else total
+
+
+def check_fits_memory(settings: TrainingSettings, env: EnvConfig) -> None:
+    """Refuse (ValueError) a learner whose buffer and networks alone would take more than three
+    quarters of this machine's memory: the env runner, Ray and the system need the rest, and
+    such a run would otherwise start and die much later, out of memory."""
+    needed, available = memory_estimate(settings, env), machine_memory()
+    if needed > 0.75 * available:
+        raise ValueError(f"the learner needs about {needed / 2**30:.1f} GiB (replay buffer of "
+                         f"sac.buffer_size={settings.sac.buffer_size:,}, networks of "
+                         f"model.hidden={settings.model.hidden}, batches of "
+                         f"sac.batch_size={settings.sac.batch_size:,}), more than 3/4 of this "
+                         f"machine's {available / 2**30:.1f} GiB; make them smaller")

@@ -14,6 +14,7 @@ from ..errors import LeagueError, field_errors, summary
 from ..services import leagues
 from .deps import public_error
 from .guard import BodyGuard
+from .headers import SecurityHeaders
 from .routes import ensembles, evaluations, jobs, matrix, pool, ratings
 from .settings import Settings, settings_from_env
 
@@ -24,7 +25,10 @@ def create_app(settings: Settings) -> FastAPI:
         yield
         leagues.close_databases()
 
-    app = FastAPI(title="ARBoids league", version="1", lifespan=lifespan,
+    # No /docs or /redoc: FastAPI's pages load their scripts from a CDN, and Swagger's
+    # Authorize box would hand the token to them. The document itself is /openapi.json.
+    app = FastAPI(title="ARBoids league", version="1", lifespan=lifespan, docs_url=None,
+                  redoc_url=None,
                   description="Adversarial league of ARBoids defenders and attackers. GET "
                   "requests are open; every POST and DELETE needs `Authorization: Bearer <token>`. "
                   "The web dashboard is at `/`.")
@@ -46,6 +50,7 @@ def create_app(settings: Settings) -> FastAPI:
         app.include_router(module.router)
     dashboard.mount(app)
     app.add_middleware(BodyGuard, settings=settings, routes=app.router.routes)
+    app.add_middleware(SecurityHeaders)  # added last, so outermost: the guard's refusals too
     return app
 
 

@@ -7,7 +7,9 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config import LeagueConfig, plain_value_problems
+from arboids.config_files import plain_value_problems
+
+from ..config import LeagueConfig
 from ..domain.jobs import Evaluate, Exploit, FillMatrix, JobParams, Name, RunPhases, read_params
 from ..services import leagues, matrix, ratings
 
@@ -185,7 +187,10 @@ def job_params(body: _OnLeague) -> JobParams:
     return read_params(body.kind, body.model_dump(exclude={"kind", "league"}))
 
 
-Weight = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+# Weights are relative. The bounds keep the sum of 256 of them finite and every normalised weight
+# above 0, which the database requires (1e308 twice sums to infinity; 5e-324 beside 1 is 0).
+MIN_WEIGHT, MAX_WEIGHT = 1e-6, 1e6
+Weight = Annotated[float, Field(ge=MIN_WEIGHT, le=MAX_WEIGHT, allow_inf_nan=False)]
 
 
 class EnsembleCreate(_Request):
@@ -193,7 +198,9 @@ class EnsembleCreate(_Request):
 
     league: Name | None = None
     name: Name
+    # The keys' pattern alone (patternProperties) would leave any other key open in the schema.
     weights: dict[Name, Weight] = Field(min_length=1, max_length=256,
+                                        json_schema_extra={"additionalProperties": False},
                                         examples=[{"apf": 0.5, "attacker-p1-2000": 0.5}])
 
 

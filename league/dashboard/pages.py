@@ -38,13 +38,6 @@ from ..services import ensembles, evaluations, jobs, leagues, matrix, pool, rati
 from . import charts
 
 HERE = Path(__file__).parent
-# Same-origin scripts, styles and images only: nothing inline, nothing from elsewhere.
-SECURITY_HEADERS = {
-    "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; object-src 'none'; "
-                               "base-uri 'none'; form-action 'none'; frame-ancestors 'none'",
-    "X-Content-Type-Options": "nosniff",
-    "Referrer-Policy": "no-referrer",
-}
 
 templates = Jinja2Templates(env=Environment(loader=FileSystemLoader(HERE / "templates"),
                                             autoescape=True, trim_blocks=True,
@@ -57,8 +50,8 @@ Name = Annotated[str, PathParameter(pattern=NAME_PATTERN)]
 
 def _render(request: Request, template: str, context: dict[str, Any],
             status_code: int = status.HTTP_200_OK) -> HTMLResponse:
-    return templates.TemplateResponse(request, template, context, status_code=status_code,
-                                      headers=SECURITY_HEADERS)
+    # Its Content-Security-Policy and the other security headers: `api.headers`, on every response.
+    return templates.TemplateResponse(request, template, context, status_code=status_code)
 
 
 class PageRoute(APIRoute):
@@ -137,7 +130,7 @@ def member_page(request: Request, league: Name, member: Name, settings: Settings
     played = {getattr(cell, opponent_key): cell for cell in matrix_public(matrix.matrix(handle)).cells
               if getattr(cell, key) == member}
     opponents = [m.name for m in members.values() if m.side == opponent_key]
-    mixes = _ensembles(handle)
+    mixes, _ = _ensembles(handle, settings)  # the pool page says which cannot be read
     # Each report is read from stored matches; one not played yet says what to evaluate.
     reports = {against: _report(handle, member, against, settings)
                for against in ["pool"] + ([e.name for e in mixes] if this.side == "defender"
@@ -168,9 +161,17 @@ def matrix_page(request: Request, league: Name, settings: SettingsDep):
     })
 
 
-def _ensembles(handle: leagues.LeagueHandle) -> list[EnsemblePublic]:
-    return [ensemble_public(ensembles.get_ensemble(handle, name))
-            for name in ensembles.list_ensembles(handle)]
+def _ensembles(handle: leagues.LeagueHandle,
+               settings: Settings) -> tuple[list[EnsemblePublic], list[tuple[str, str]]]:
+    """The league's ensembles that can be read, and (name, why) for each that cannot (a row
+    edited by hand): a page shows what it can read rather than failing as a whole."""
+    readable, unreadable = [], []
+    for name in ensembles.list_ensembles(handle):
+        try:
+            readable.append(ensemble_public(ensembles.get_ensemble(handle, name)))
+        except LeagueError as error:
+            unreadable.append((name, public_error(error, settings)[1]))
+    return readable, unreadable
 
 
 def _report(handle: leagues.LeagueHandle, member: str, against: str,

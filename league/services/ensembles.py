@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from ..domain.ensembles import Ensemble
-from ..errors import Conflict, LeagueError, NotFound
+from ..errors import LeagueError, NotFound
 from ..storage import repository
 from .leagues import LeagueHandle, check_name
 
@@ -19,16 +19,17 @@ def create_ensemble(league: LeagueHandle, name: str, weights: Mapping[str, float
         mix = Ensemble.from_weights(name, weights)
     except ValueError as error:
         raise LeagueError(str(error)) from error
-    with league.sessions.begin() as session:
-        if repository.get_ensemble(session=session, league_id=league.league_id, name=name):
-            raise Conflict(f"league {league.name!r} already has an ensemble {name!r}")
+    with (repository.refuse_taken(f"league {league.name!r} already has an ensemble {name!r}"),
+          league.sessions.begin() as session):
         ids = {}
         for member_name in mix.members:
             member = repository.get_member(session=session, league_id=league.league_id,
                                            name=member_name)
-            if member is None or member.side != "attacker":
-                raise LeagueError(f"ensemble members must be attackers of the pool; "
-                                  f"{member_name!r} is not")
+            if member is None:  # 404, as for evaluating a member the pool lacks
+                raise NotFound(f"league {league.name!r} has no member {member_name!r}")
+            if member.side != "attacker":
+                raise LeagueError(f"ensemble members must be attackers; {member_name!r} is a "
+                                  f"{member.side}")
             ids[member.id] = mix.mixture()[member_name]
         repository.create_ensemble(session=session, league_id=league.league_id, name=name,
                                    weights=ids)

@@ -6,14 +6,22 @@ import os
 import re
 import shutil
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from alembic.util.exc import CommandError
+from sqlalchemy import make_url
+from sqlalchemy.exc import DBAPIError, IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from ..config import LEAGUE_FILE, NAME_PATTERN, LeagueConfig
-from ..errors import Conflict, InvalidLeague, LeagueError, NotFound, describe
+from arboids.config_files import ConfigError, read_config_mapping
+from arboids.training.config import check_fits_memory
+
+from ..config import LEAGUE_FILE, NAME_PATTERN, LeagueConfig, check_database_url
+from ..errors import Conflict, InvalidLeague, LeagueError, NotFound, Unavailable, describe
 from ..lock import league_lock
 from ..storage import open_database, repository
 from ..storage.files import atomic_write_text
@@ -23,12 +31,46 @@ DATABASE_ENV = "ARBOIDS_DATABASE_URL"  # default database for new leagues (e.g. 
 SCRIPTED_MEMBERS = (("boids", "defender", "boids"), ("apf", "attacker", "apf"))
 
 
+@contextmanager
+def _readable(name: str, *also: type[Exception]) -> Iterator[None]:
+    """A database that is down, is not a league's, or lost its tables, as `Unavailable` naming
+    league `name`: one unreadable league is refused on its own and never fails the others."""
+    try:
+        yield
+    except IntegrityError:
+        raise  # a rule the rows enforce: the code that writes them handles it
+    except (DBAPIError, CommandError, *also) as error:
+        cause = error.orig if isinstance(error, DBAPIError) else error
+        # The driver's own words, never SQLAlchemy's, which quote the statement.
+        reason = cause.strerror if isinstance(cause, OSError) else describe(cause)
+        raise Unavailable(f"league {name!r}: its database cannot be read ({reason})") from error
+
+
+class LeagueSessions:
+    """A league's database sessions, used as a `sessionmaker` is (`sessions()`,
+    `sessions.begin()`), whose database failures are `Unavailable`."""
+
+    def __init__(self, name: str, factory: sessionmaker[Session]):
+        self._name = name
+        self._factory = factory
+
+    @contextmanager
+    def __call__(self) -> Iterator[Session]:
+        with _readable(self._name), self._factory() as session:
+            yield session
+
+    @contextmanager
+    def begin(self) -> Iterator[Session]:
+        with _readable(self._name), self._factory.begin() as session:
+            yield session
+
+
 @dataclass(frozen=True)
 class LeagueHandle:
     """An opened league: its config, its database sessions and its row id."""
 
     config: LeagueConfig
-    sessions: sessionmaker[Session]
+    sessions: LeagueSessions
     league_id: int
 
     @property
@@ -52,15 +94,29 @@ def check_name(name: str, what: str = "name") -> str:
 
 
 _open_databases: dict[str, sessionmaker[Session]] = {}
+_opening: dict[str, threading.Lock] = {}  # one per URL: a slow database holds up only its own
 _open_lock = threading.Lock()
 
 
-def _sessions(url: str) -> sessionmaker[Session]:
-    # One engine (and one migration check) per database per process; API threads share it.
+def _sessions(name: str, url: str, *, create: bool) -> LeagueSessions:
+    """League `name`'s sessions on the database at `url`: one engine (and one migration check)
+    per database per process, which API threads share. Only a creation (`create`) may make a
+    SQLite file: a read of a league whose file is gone is refused, never given a new, empty one."""
     with _open_lock:
+        opening = _opening.setdefault(url, threading.Lock())
+    with opening:
         if url not in _open_databases:
-            _open_databases[url] = open_database(url)
-        return _open_databases[url]
+            parsed = make_url(url)
+            if not create and parsed.get_backend_name() == "sqlite" and not Path(
+                    parsed.database).is_file():
+                raise Unavailable(f"league {name!r}: its database cannot be read (its SQLite "
+                                  f"file does not exist)")
+            # OSError too: SQLite's migration lock file may be refused beside the database.
+            with _readable(name, OSError):
+                sessions = open_database(url)
+            with _open_lock:
+                _open_databases[url] = sessions
+    return LeagueSessions(name, _open_databases[url])
 
 
 def _close_database(url: str) -> None:
@@ -91,8 +147,16 @@ def create_league(config: LeagueConfig) -> LeagueHandle:
     directory it made (with the SQLite database in it), so no half-made league is ever listed.
     """
     if config.database_url is None and os.environ.get(DATABASE_ENV):
-        config = config.model_copy(update={"database_url": os.environ[DATABASE_ENV]})
+        try:
+            url = check_database_url(os.environ[DATABASE_ENV])
+        except ValueError as error:
+            raise LeagueError(f"${DATABASE_ENV}: {error}") from None
+        config = config.model_copy(update={"database_url": url})
     _existing_config(config)  # a changed config is refused at once, even while a job writes
+    try:  # before anything is made: its learners would run out of memory much later
+        check_fits_memory(config.training, config.env)
+    except ValueError as error:
+        raise LeagueError(str(error)) from None
     try:
         config.directory.mkdir(parents=True)
         made = True
@@ -127,13 +191,19 @@ def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
                           f"{named.ensemble!r} would mix members of a pool that does not exist "
                           f"yet; start with another mode (pfsp, uniform, latest or mixture)")
     warm_starts = {}
-    if existing is None:  # the sources are checked before any row is written
+    # The sources are checked before any row is written. Checking one loads the training stack
+    # (torch, RLlib: seconds, more on a busy host), which a league without sources, as every
+    # league an API request starts, must not wait for.
+    if existing is None and (config.init.defender or config.init.attacker):
         from ..warm_start import check_sources
 
         warm_starts = check_sources(config)
     config = existing or config
-    sessions = _sessions(config.resolved_database_url)
-    with sessions.begin() as session:
+    sessions = _sessions(config.name, config.resolved_database_url, create=True)
+    # A shared database may be written by another server creating the same league right now.
+    with (repository.refuse_taken(f"league {config.name!r} was being created by another "
+                                  f"writer of its database at the same time; try again"),
+          sessions.begin() as session):
         league = repository.get_league(session=session, name=config.name)
         if league is None:
             league = repository.create_league(session=session, name=config.name,
@@ -145,10 +215,12 @@ def _create_or_reopen(config: LeagueConfig) -> LeagueHandle:
             # The league's own league.yaml says the same, and its own SQLite file holds no
             # other league: the hash moved because a newer schema added a defaulted field.
             league.config_hash = config.config_hash()
-        for name, side, kind in SCRIPTED_MEMBERS:
+        scripted = [(name, side, kind, {}) for name, side, kind in SCRIPTED_MEMBERS] + [
+            (a.member_name, "attacker", a.kind, a.params) for a in config.zoo]
+        for name, side, kind, params in scripted:
             if repository.get_member(session=session, league_id=league.id, name=name) is None:
                 repository.add_member(session=session, league_id=league.id, name=name,
-                                      side=side, kind=kind)
+                                      side=side, kind=kind, params=params)
         repository.ensure_phases(session=session, league_id=league.id,
                                  plan=[(p.side, p.env_steps) for p in config.phases])
         league_id = league.id
@@ -169,17 +241,18 @@ def _read_config(root: Path, name: str) -> LeagueConfig:
     if not stored.is_file():
         raise NotFound(f"no league {name!r}")
     try:
-        document = yaml.safe_load(stored.read_text(encoding="utf-8"))
-        if not isinstance(document, dict):
-            raise ValueError(f"a mapping is needed, not {type(document).__name__}")
+        document = read_config_mapping(stored, "a league config", shown=f"its {LEAGUE_FILE}")
         # The directory's location is where it was found, not where it was first created.
-        return LeagueConfig.model_validate({**document, "root": str(root)})
-    except OSError as error:
-        raise InvalidLeague(f"league {name!r}: cannot read its {LEAGUE_FILE} "
-                            f"({error.strerror})") from None
-    except (yaml.YAMLError, ValueError) as error:  # a ValidationError is a ValueError
+        config = LeagueConfig.model_validate({**document, "root": str(root)})
+    except ConfigError as error:  # unreadable, not YAML, or not a plain mapping
+        raise InvalidLeague(f"league {name!r}: {describe(error)}") from None
+    except ValueError as error:  # a ValidationError
         raise InvalidLeague(f"league {name!r}: its {LEAGUE_FILE} is not a valid league config "
                             f"({describe(error)})") from None
+    if config.name != name:  # its directory, files and lock would be another league's
+        raise InvalidLeague(f"league {name!r}: its {LEAGUE_FILE} names another league "
+                            f"({config.name!r}); a league's name is its directory's")
+    return config
 
 
 def list_leagues(root: Path) -> list[str]:
@@ -200,7 +273,7 @@ def open_league(root: Path, name: str | None = None) -> LeagueHandle:
             raise LeagueError(f"name the league: there are {len(names)} leagues ({found})")
         name = names[0]
     config = _read_config(root, name)
-    sessions = _sessions(config.resolved_database_url)
+    sessions = _sessions(config.name, config.resolved_database_url, create=False)
     with sessions() as session:
         league = repository.get_league(session=session, name=config.name)
         if league is None:

@@ -9,7 +9,7 @@ from ..errors import LeagueError, NotFound
 from ..storage import repository
 from ..storage.models import PoolMember
 from ..storage.repository import CellTotals
-from . import Progress
+from . import Progress, pool
 from .leagues import LeagueHandle
 
 
@@ -62,7 +62,7 @@ def play_matrix(league: LeagueHandle, *, defenders: list[str] | None = None,
 def _play_round(league: LeagueHandle, defenders: list[str] | None, attackers: list[str] | None,
                 target: int, progress: Progress | None, played: int) -> int:
     """Play the next round (`domain.rounds`) of the cells below `target`; returns how many."""
-    from ..evaluation import Member, cross_play_cells, evaluate_cells
+    from ..evaluation import cross_play_cells, evaluate_cells
 
     settings = league.config.evaluation
     current = matrix(league)
@@ -73,8 +73,7 @@ def _play_round(league: LeagueHandle, defenders: list[str] | None, attackers: li
     done = {(names[d], names[a]): (cell.episodes, cell.matches)
             for (d, a), cell in current.cells.items()}
     specs = {(spec.defender_id, spec.attacker_id): spec for spec in cross_play_cells(
-        [Member(m.name, m.kind, _path_text(league, m)) for m in rows],
-        [Member(m.name, m.kind, _path_text(league, m)) for m in columns],
+        [pool.player(league, m) for m in rows], [pool.player(league, m) for m in columns],
         named_cells(current))}
     upcoming = next_round({cell: done.get(cell, (0, 0)) for cell in specs}, target,
                           settings.episodes_per_cell)
@@ -108,9 +107,3 @@ def _select(members: list[PoolMember], names: list[str] | None, side: str) -> li
     if unknown:
         raise NotFound(f"no {side} members {unknown}")
     return [known[n] for n in names]
-
-
-def _path_text(league: LeagueHandle, member: PoolMember) -> str | None:
-    # Absolute: a Ray task may run in another working directory (or on another node).
-    path = league.path_of(member)
-    return None if path is None else str(path.resolve())

@@ -17,9 +17,28 @@ SNAPSHOTS_DIR = "snapshots"
 SNAPSHOT_FILES = ("module.pt", "meta.json")  # what an imported snapshot may bring along
 
 
+def _check_side(side: str) -> str:
+    # A side that no member can have would list nothing, as if the pool were empty.
+    if side not in ("defender", "attacker"):
+        raise LeagueError(f"side must be 'defender' or 'attacker', got {side!r}")
+    return side
+
+
 def pool(league: LeagueHandle, side: str | None = None) -> list[PoolMember]:
+    if side is not None:
+        _check_side(side)
     with league.sessions() as session:
         return repository.list_members(session=session, league_id=league.league_id, side=side)
+
+
+def player(league: LeagueHandle, member: PoolMember):
+    """`member` as an `arboids.policies.controllers.Member`: what a task needs to play it."""
+    from arboids.policies.controllers import Member
+
+    path = league.path_of(member)
+    # Absolute: a Ray task may run in another working directory (or on another node).
+    return Member(member.name, member.kind, None if path is None else str(path.resolve()),
+                  dict(member.params or {}))
 
 
 def get_member(league: LeagueHandle, name: str) -> PoolMember:
@@ -41,8 +60,7 @@ def register_snapshot(league: LeagueHandle, *, name: str, side: str, kind: str,
     after that, in one transaction. A crash at any point leaves no row without its files.
     """
     check_name(name, "member name")
-    if side not in ("defender", "attacker"):
-        raise LeagueError(f"side must be 'defender' or 'attacker', got {side!r}")
+    _check_side(side)
     with league.sessions() as session:
         if repository.get_member(session=session, league_id=league.league_id, name=name):
             raise Conflict(f"league {league.name!r} already has a member {name!r}")
@@ -76,12 +94,16 @@ def import_snapshot(league: LeagueHandle, source: Path, *, name: str,
     (weights loaded with `weights_only=True`), so a broken or foreign file is refused, as is
     one of another policy kind than `kind` when it is given.
     """
+    # Absolute, not resolved: resolving would follow a link, which is refused instead.
+    source = Path(source).absolute()
+    if source.is_symlink():
+        raise LeagueError(f"{source} is a link; copy the files instead")
+    if not source.is_dir():
+        raise LeagueError(f"{source} is not a snapshot directory")
+
     from arboids.policies.kinds import SIDES
     from arboids.policies.snapshot import controller_for, read_meta
 
-    source = Path(source).resolve()
-    if not source.is_dir():
-        raise LeagueError(f"{source} is not a snapshot directory")
     try:
         found = read_meta(source)["kind"]
     except Exception as error:  # a foreign file can fail in any way json allows

@@ -92,6 +92,8 @@ class PoolMember(Base):
     parent_id: Mapped[int | None] = mapped_column(ForeignKey("pool_members.id"))
     config_hash: Mapped[str | None] = mapped_column(String(64))
     path: Mapped[str | None] = mapped_column(String(255))  # relative to the league directory
+    # A scripted member's parameters: {name: value or [low, high]} (`arboids.envs.scripted`).
+    params: Mapped[dict] = mapped_column(JSON, default=dict)
     created_at: Mapped[datetime] = mapped_column(Timestamp(), default=utcnow)
 
 

@@ -7,7 +7,8 @@ so a multi-row operation becomes visible all at once or not at all.
 from __future__ import annotations
 
 import uuid
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from arboids.envs.rollout import OutcomeCounts
@@ -16,6 +17,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from ..domain.jobs import FINAL
+from ..errors import Conflict
 from .models import (
     LOG_TAIL_CHARS,
     OUTCOME_COLUMNS,
@@ -29,6 +31,38 @@ from .models import (
     Rating,
     utcnow,
 )
+
+# --- unique keys -------------------------------------------------------------------------
+
+# What each driver says when a unique constraint (or a primary key) refuses a row: PostgreSQL's
+# SQLSTATE, and the extended result code that Python's sqlite3 names.
+_UNIQUE_SQLSTATE = "23505"
+_SQLITE_UNIQUE = ("SQLITE_CONSTRAINT_UNIQUE", "SQLITE_CONSTRAINT_PRIMARYKEY")
+
+
+def is_unique_violation(error: IntegrityError) -> bool:
+    return (getattr(error.orig, "sqlstate", None) == _UNIQUE_SQLSTATE
+            or getattr(error.orig, "sqlite_errorname", None) in _SQLITE_UNIQUE)
+
+
+@contextmanager
+def refuse_taken(message: str) -> Iterator[None]:
+    """Turn a unique key that refuses a write of the block into `Conflict(message)`.
+
+    A name is taken when the database says so, not when a look beforehand finds it: two writers
+    that race on one name both look before either commits, and only the constraint sees the
+    second one (PostgreSQL raises at once, SQLite once the first writer commits). Wrap the whole
+    transaction, `with refuse_taken(...), sessions.begin() as session:`, so that it has been
+    rolled back when the Conflict is raised. Any other integrity error is left as it is: it is
+    a bug, not a race.
+    """
+    try:
+        yield
+    except IntegrityError as error:
+        if not is_unique_violation(error):
+            raise
+        raise Conflict(message) from None
+
 
 # --- leagues -----------------------------------------------------------------------------
 
@@ -49,10 +83,11 @@ def create_league(*, session: Session, name: str, config_hash: str) -> League:
 
 def add_member(*, session: Session, league_id: int, name: str, side: str, kind: str,
                phase: int | None = None, env_steps: int = 0, parent_id: int | None = None,
-               config_hash: str | None = None, path: str | None = None) -> PoolMember:
+               config_hash: str | None = None, path: str | None = None,
+               params: dict | None = None) -> PoolMember:
     member = PoolMember(league_id=league_id, name=name, side=side, kind=kind, phase=phase,
                         env_steps=env_steps, parent_id=parent_id, config_hash=config_hash,
-                        path=path)
+                        path=path, params=dict(params or {}))
     session.add(member)
     session.flush()
     return member

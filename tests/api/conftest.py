@@ -1,4 +1,5 @@
-"""A league on SQLite under a temporary root, a TestClient for the API serving it, idle jobs."""
+"""A league under a temporary root (on SQLite, or on PostgreSQL when asked), a TestClient for the
+API serving it, idle jobs."""
 
 from __future__ import annotations
 
@@ -20,9 +21,16 @@ def root(tmp_path):
 
 
 @pytest.fixture
-def league(root):
+def league(request, root):
+    """The league `alpha`, in its own SQLite file. A test that parametrizes it with
+    "postgresql" (`parametrize("league", ["sqlite", "postgresql"], indirect=True)`) gets it in a
+    fresh PostgreSQL schema instead, where the leagues its requests start go too."""
+    url = None
+    if getattr(request, "param", "sqlite") == "postgresql":
+        url = request.getfixturevalue("pg_url")
+        request.getfixturevalue("monkeypatch").setenv(leagues.DATABASE_ENV, url)
     config = LeagueConfig(name="alpha", root=root, phases=[{"side": "defender", "env_steps": 10}],
-                          evaluation={"episodes_per_cell": 4, "batch": 4})
+                          evaluation={"episodes_per_cell": 4, "batch": 4}, database_url=url)
     yield leagues.create_league(config)
     leagues.close_databases()
 

@@ -6,12 +6,14 @@ import asyncio
 import json
 import os
 import signal
+import socket
 import time
 
 import pytest
 import yaml
 from arboids.league.api import Settings, create_app
 from arboids.league.api.guard import MAX_BODY_BYTES, BodyGuard
+from arboids.league.api.headers import SECURITY_HEADERS
 from arboids.league.domain.jobs import FillMatrix
 from arboids.league.services import jobs, leagues
 
@@ -217,7 +219,9 @@ def test_a_second_writer_gets_409_and_a_dead_one_frees_the_league(client, auth, 
                        ("/evaluations", {"member": "boids"})):
         second = client.post(path, json=body, headers=auth)
         assert second.status_code == 409, second.text
-        assert f"being written by pid {idle_jobs[0].pid}" in second.json()["detail"]
+        detail = second.json()["detail"]
+        assert f"another job is writing league 'alpha' (job {first.json()['id']})" in detail
+        assert str(idle_jobs[0].pid) not in detail and socket.gethostname() not in detail
     other = client.post("/jobs", json={"kind": "start", "config": {
         "name": "beta", "phases": [{"side": "defender", "env_steps": 10}]}}, headers=auth)
     assert other.status_code == 202  # another league has its own lock
@@ -270,3 +274,20 @@ def test_no_byte_of_a_body_is_read_without_a_valid_token_or_within_an_oversize_l
     assert call({"Content-Length": str(10**9)}) == (413, 0)  # size first: no token needed
     status, reads = call({"Authorization": "Bearer " + "t" * 20})  # a stream without a length
     assert status == 413 and reads == MAX_BODY_BYTES // 65536 + 1  # stopped right at the cap
+
+
+@pytest.mark.parametrize("method, path, body", [
+    ("GET", "/openapi.json", None), ("GET", "/pool", None), ("GET", "/", None),
+    ("GET", "/static/dashboard.js", None), ("GET", "/nowhere", None),
+    ("POST", "/jobs", {"kind": "matrix"}),  # refused by the body guard: no token
+    ("POST", "/ensembles", {"name": "x"}),  # refused by validation
+])
+def test_every_response_carries_the_security_headers(client, method, path, body):
+    response = client.request(method, path, json=body)
+    assert {name: response.headers.get(name) for name in SECURITY_HEADERS} == SECURITY_HEADERS
+
+
+@pytest.mark.parametrize("path", ["/docs", "/redoc", "/docs/oauth2-redirect"])
+def test_no_page_loads_scripts_from_another_origin(client, path):
+    # FastAPI's documentation pages load Swagger UI and ReDoc from a CDN: they are not served.
+    assert client.get(path).status_code == 404

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import subprocess
+import sys
+import textwrap
 import time
 
 import pytest
@@ -133,3 +137,34 @@ def test_start_creates_the_league_and_launches_its_job(client, auth, root):
     changed = {**QUICK_CONFIG, "phases": [{"side": "attacker", "env_steps": 10}]}
     conflict = client.post("/jobs", json={"kind": "start", "config": changed}, headers=auth)
     assert conflict.status_code == 409 and "another config" in conflict.json()["detail"]
+
+
+# A fresh server process starts a league; its worker only sleeps. What the request loaded is
+# then printed: the training stack (torch, RLlib) takes seconds to import, more on a busy host,
+# and belongs to the worker alone.
+START_IN_A_FRESH_SERVER = textwrap.dedent("""
+    import json, subprocess, sys
+    from arboids.league.api import Settings, create_app
+    from arboids.league.services import jobs, leagues
+    from fastapi.testclient import TestClient
+
+    real_popen = subprocess.Popen
+    jobs.subprocess.Popen = lambda _command, **options: real_popen(
+        [sys.executable, "-c", "import time; time.sleep(60)"], **options)
+    token = "t" * 20
+    with TestClient(create_app(Settings(root=sys.argv[1], token=token))) as client:
+        response = client.post("/jobs", json={"kind": "start", "config": json.loads(sys.argv[2])},
+                               headers={"Authorization": "Bearer " + token})
+    heavy = sorted(name for name in ("torch", "ray.rllib") if name in sys.modules)
+    print(json.dumps({"status": response.status_code, "pid": jobs.get_job(
+        leagues.open_league(sys.argv[1], "beta"), response.json()["id"]).pid, "heavy": heavy}))
+""")
+
+
+def test_starting_a_league_leaves_the_training_stack_to_its_worker(tmp_path):
+    output = subprocess.run([sys.executable, "-c", START_IN_A_FRESH_SERVER, str(tmp_path),
+                             json.dumps(QUICK_CONFIG)], capture_output=True, text=True, timeout=120)
+    assert output.returncode == 0, output.stderr
+    answer = json.loads(output.stdout.splitlines()[-1])
+    os.killpg(answer["pid"], signal.SIGKILL)
+    assert (answer["status"], answer["heavy"]) == (202, [])

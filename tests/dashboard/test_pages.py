@@ -110,7 +110,7 @@ def test_ensembles_are_created_through_the_api_with_the_token(client, auth):
 @pytest.mark.parametrize("weights, code", [
     ({"apf": 0}, 422), ({"apf": float("inf")}, 422), ({}, 422),
     ({"boids": 1}, 400),  # a defender
-    ({"ghost": 1}, 400),
+    ({"ghost": 1}, 404),  # not in the pool, as for an evaluation
 ])
 def test_bad_ensembles_are_refused(client, auth, weights, code):
     body = {"league": "demo", "name": "bad-mix", "weights": weights}

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from arboids.league.config import LeagueConfig, load_league_config
+from arboids.league.config import InitConfig, LeagueConfig, load_league_config
 from pydantic import ValidationError
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -31,7 +31,7 @@ def test_the_quick_league_is_small_and_its_training_section_validates():
     sides = [phase.side for phase in config.phases]
     assert sides[0] == "defender" and all(a != b for a, b in zip(sides, sides[1:]))
     assert config.training.model.hidden == 128  # the shipped ARBoids it starts from
-    assert (CONFIGS.parent / config.init.defender / "module.pt").is_file()
+    assert (InitConfig.path_of(config.init.defender) / "module.pt").is_file()
     assert config.learner_steps("defender") == sum(p.env_steps for p in config.phases if p.side == "defender")
 
 

@@ -60,7 +60,8 @@ def test_of_two_concurrent_writer_processes_exactly_one_proceeds(tmp_path):
     held = [w for w, output in zip(writers, outputs) if output == "held"]
     refused = [output for output in outputs if output.startswith("refused:")]
     assert len(held) == 1 and len(refused) == 1, outputs
-    assert f"is being written by pid {held[0].pid}" in refused[0]
+    assert "another process is writing league" in refused[0]
+    assert str(held[0].pid) not in refused[0] and socket.gethostname() not in refused[0]
     with league_lock(tmp_path):  # released by the one that held it
         pass
 
@@ -77,7 +78,7 @@ def test_two_threads_of_one_process_are_two_writers(tmp_path):
     thread.start()
     held.wait(10)
     try:
-        with pytest.raises(LeagueLocked, match="another request of this process"):
+        with pytest.raises(LeagueLocked, match="another request is writing league"):
             with league_lock(tmp_path):
                 pass
     finally:
@@ -109,9 +110,10 @@ def test_a_record_naming_a_dead_pid_of_this_host_is_stale(tmp_path):
 
 def test_a_record_of_another_host_is_never_taken_over(tmp_path):
     (tmp_path / LOCK_FILE).write_text("4242 some-other-host\n")
-    with pytest.raises(LeagueLocked, match=f"pid 4242 on some-other-host.*delete {LOCK_FILE}"):
+    with pytest.raises(LeagueLocked, match=f"another process .*delete {LOCK_FILE}") as refused:
         with league_lock(tmp_path):
             pass
+    assert "4242" not in str(refused.value) and "some-other-host" not in str(refused.value)
 
 
 def test_a_lock_handed_to_a_job_is_taken_by_that_job_only(tmp_path):
@@ -181,7 +183,8 @@ def test_a_second_writer_command_exits_busy_with_the_holder_named(root, command)
         holder.kill()
         holder.wait()
     assert result.exit_code == EXIT_BUSY, result.output
-    assert f"is being written by pid {holder.pid}" in result.output
+    assert "another process is writing league 'alpha'" in result.output
+    assert str(holder.pid) not in result.output
     assert "Traceback" not in result.output
 
 

@@ -7,7 +7,6 @@ from arboids.league.domain.ratings import leaderboards
 from arboids.league.evaluation import (
     CellSpec,
     Member,
-    build_controller,
     cell_seed,
     cross_play_cells,
     evaluate_against,
@@ -29,8 +28,8 @@ def test_cells_are_reproducible_and_independent_of_their_neighbours(ray_local):
     assert [(r.defender_id, r.attacker_id) for r in first] == [
         (c.defender_id, c.attacker_id) for c in cells]  # input order, not completion order
     # The cell plays exactly the episodes its derived seed gives, as a local `play` would.
-    local = play(CFG, build_controller("boids", None, "defender"),
-                 build_controller("apf", None, "attacker"), 20, cell_seed(5, "boids-a", "apf"))
+    local = play(CFG, BOIDS[0].controller("defender"), APF[0].controller("attacker"), 20,
+                 cell_seed(5, "boids-a", "apf"))
     assert first[0].cell_seed == cell_seed(5, "boids-a", "apf")
     assert first[0].counts == OutcomeCounts.from_outcomes(local)
     other_seed = evaluate_cells(cells, episodes=20, seed=6, env_cfg=CFG)
@@ -67,17 +66,28 @@ def test_evaluate_against_a_learned_snapshot(ray_local, tmp_path):
 @pytest.mark.parametrize("kind, path, role, match", [
     ("apf", None, "defender", "attacker side"),
     ("boids", None, "attacker", "defender side"),
-    ("arboids", None, "defender", "needs a snapshot path"),
+    ("arboids", None, "defender", "needs a snapshot directory"),
     ("alphazero", "x", "defender", "'alphazero'"),
     ("boids", None, "referee", "'referee'"),
 ])
-def test_build_controller_rejects_bad_members(kind, path, role, match):
+def test_a_member_with_a_bad_kind_side_or_path_is_refused(kind, path, role, match):
     with pytest.raises(ValueError, match=match):
-        build_controller(kind, path, role)
+        Member("m", kind, path).controller(role)
+
+
+def test_a_zoo_member_plays_a_cell_with_its_parameters(ray_local):
+    fixed = Member("weave-fixed", "weave", None, {"amplitude": 1.0, "wavelength": 12.0,
+                                                  "phase": 0.0})
+    drawn = Member("weave", "weave")
+    results = evaluate_cells(cross_play_cells(BOIDS[:1], [fixed, drawn]), 30, 2, CFG)
+    assert [r.counts.episodes for r in results] == [30, 30]
+    local = play(CFG, BOIDS[0].controller("defender"), fixed.controller("attacker"), 30,
+                 cell_seed(2, "boids-a", "weave-fixed"))
+    assert results[0].counts == OutcomeCounts.from_outcomes(local)
 
 
 def test_evaluate_cells_rejects_bad_arguments():
-    cell = CellSpec.pair(BOIDS[0], APF[0])
+    cell = CellSpec(BOIDS[0], APF[0])
     with pytest.raises(ValueError, match="repeat"):
         evaluate_cells([cell, cell], 10, 0, CFG)
     with pytest.raises(ValueError, match="0"):

@@ -17,7 +17,8 @@ from arboids.envs import EnvConfig, core
 from arboids.league import curves, phases
 from arboids.league.errors import LeagueError, NotFound
 from arboids.league.services import leagues, pool
-from arboids.policies.snapshot import controller_for, load_module
+from arboids.policies.controllers import controller_for
+from arboids.policies.snapshot import load_module
 from tiny_league import tiny_config
 
 

@@ -9,7 +9,7 @@ import yaml
 from arboids.envs.config import EnvConfig
 from arboids.envs.rollout import play
 from arboids.envs.scripted import ScriptedController
-from arboids.policies.snapshot import controller_for
+from arboids.policies.controllers import controller_for
 
 from arboids.training.train import train
 
