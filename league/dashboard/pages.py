@@ -111,9 +111,10 @@ def league_page(request: Request, league: Name, settings: SettingsDep):
 def pool_page(request: Request, league: Name, settings: SettingsDep):
     handle = leagues.open_league(settings.root, league)
     members = [MemberPublic.model_validate(m) for m in pool.pool(handle)]
+    mixes, unreadable = _ensembles(handle, settings)
     return _render(request, "pool.html", {
         "league": league, "page": "pool", "members": members,
-        "names": {m.id: m.name for m in members}, "ensembles": _ensembles(handle),
+        "names": {m.id: m.name for m in members}, "ensembles": mixes, "unreadable": unreadable,
     })
 
 

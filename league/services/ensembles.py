@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from ..domain.ensembles import Ensemble
-from ..errors import LeagueError, NotFound
+from ..errors import InvalidLeague, LeagueError, NotFound
 from ..storage import repository
 from .leagues import LeagueHandle, check_name
 
@@ -43,7 +43,12 @@ def get_ensemble(league: LeagueHandle, name: str) -> Ensemble:
             raise NotFound(f"league {league.name!r} has no ensemble {name!r}")
         names = {m.id: m.name for m in repository.list_members(session=session,
                                                                league_id=league.league_id)}
-        return Ensemble.from_weights(name, {names[e.member_id]: e.weight for e in row.members})
+        weights = {names[e.member_id]: e.weight for e in row.members}
+    try:
+        return Ensemble.from_weights(name, weights)
+    except ValueError as error:  # a row edited by hand: a bad name or weights
+        raise InvalidLeague(f"league {league.name!r}: its ensemble {name!r} is not valid "
+                            f"({error})") from None
 
 
 def list_ensembles(league: LeagueHandle) -> list[str]:
