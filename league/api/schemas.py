@@ -237,6 +237,7 @@ _ERRORS = {
          "or its stored league.yaml no longer validates.",
     413: "The request body is over the size limit.",
     422: "A parameter or a field of the body is invalid; `message` names each.",
+    503: "The league's database cannot be reached or read (the detail says why).",
 }
 
 
@@ -244,7 +245,6 @@ def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """The `responses` of a route that answers with these error codes."""
     return {code: {"model": ValidationErrorPublic if code == 422 else ErrorPublic,
                    "description": _ERRORS[code]} for code in codes}
-    503: "The league's database cannot be reached or read (the detail says why).",
 
 
 # --- conversions shared by the routes and the CLI's --json output ---------------------------
