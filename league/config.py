@@ -76,6 +76,19 @@ class PhaseConfig(_Section):
         description="Also snapshot the learner every this many steps inside the phase "
         "(the end of a phase is always snapshotted).",
     )
+    learner: Literal["main", "exploiter"] = Field(
+        "main", description="main: the side's one learner, which runs on from phase to phase. "
+        "exploiter (attacker phases): a fresh attacker SAC that trains only against the "
+        "current defender (its newest snapshot, else its start) and is thrown away after the "
+        "phase, so that each round looks for the defender's weaknesses afresh; its snapshots "
+        "(exploiter-pI-STEPS) join the attacker pool like any other.")
+
+    @model_validator(mode="after")
+    def _exploiters_attack(self):
+        if self.learner == "exploiter" and self.side != "attacker":
+            raise ValueError("learner: exploiter is an attacker that exploits the current "
+                             "defender; a defender phase has the main learner only")
+        return self
 
     @model_validator(mode="after")
     def _snapshot_within_phase(self):
@@ -307,7 +320,8 @@ class LeagueConfig(_Section):
     def learner_steps(self, side: Side) -> int:
         """Env steps a learner of `side` takes over the whole league: the span of its
         curriculum, which runs on across that learner's phases."""
-        return sum(phase.env_steps for phase in self.phases if phase.side == side)
+        return sum(phase.env_steps for phase in self.phases
+                   if phase.side == side and phase.learner == "main")
 
     def steps_before(self, index: int) -> int:
         """League env steps (both sides) taken before phase `index` starts."""

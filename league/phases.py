@@ -42,6 +42,7 @@ from .services.leagues import LeagueHandle
 if TYPE_CHECKING:
     from arboids.training.algorithm import LeagueSAC
 
+EXPLOITER = "exploiter"  # the name prefix of exploiter learners and their snapshots
 LEARNERS_DIR = "learners"
 POINTER_FILE = "latest.json"
 PROBES_DIR = "probes"
@@ -59,6 +60,25 @@ def opponents_of(league: LeagueHandle, side: str, names: list[str] | None = None
     if names is not None:
         members = [m for m in members if m.name in names]
     return [pool.player(league, m).as_dict() for m in members]
+
+
+def learner_of(league: LeagueHandle, index: int) -> str:
+    """Who trains in phase `index`: its side's main learner ("defender" or "attacker"), or the
+    phase's own exploiter ("exploiter-pINDEX"). It names the learner's checkpoint folder."""
+    plan = league.config.phases[index]
+    return plan.side if plan.learner == "main" else f"{EXPLOITER}-p{index}"
+
+
+def side_of(learner: str) -> str:
+    return "attacker" if learner.startswith(f"{EXPLOITER}-") else learner
+
+
+def current_defender(league: LeagueHandle) -> str:
+    """What an exploiter attacks: the newest defender snapshot, else the defender's start."""
+    from .warm_start import start_member
+
+    member = pool.latest_snapshot(league, "defender") or start_member(league, "defender")
+    return "boids" if member is None else member.name
 
 
 def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict], seed_offset: int,
@@ -132,19 +152,21 @@ def collect_training_outcomes(algo) -> tuple[dict, dict]:
     return runner.take_outcome_counts(), runner.opponents.win_history()
 
 
-def _snapshot(league: LeagueHandle, algo, side: str, phase_index: int, phase_steps: int,
+def _snapshot(league: LeagueHandle, algo, learner: str, phase_index: int, phase_steps: int,
               history: dict, final: bool) -> str:
     """Checkpoint the learner, move the pointer, then evaluate it and add it to the pool."""
     from .storage.files import atomic_directory
 
-    name = f"{side}-p{phase_index}-{phase_steps}"
-    checkpoint = league.directory / LEARNERS_DIR / side / name
+    side = side_of(learner)
+    prefix = side if learner == side else EXPLOITER
+    name = f"{prefix}-p{phase_index}-{phase_steps}"
+    checkpoint = league.directory / LEARNERS_DIR / learner / name
     shutil.rmtree(checkpoint, ignore_errors=True)  # left by a crash before the pointer moved
     with atomic_directory(checkpoint) as staging:
         algo.save_to_path(str(staging.resolve()))
-    previous = Pointer.read(league, side)
+    previous = Pointer.read(league, learner)
     relative = checkpoint.relative_to(league.directory).as_posix()
-    Pointer(relative, phase_index, phase_steps, name, history).write(league, side)
+    Pointer(relative, phase_index, phase_steps, name, history).write(league, learner)
     if previous is not None and previous.checkpoint != relative:
         shutil.rmtree(previous.checkpoint_path(league), ignore_errors=True)  # only the newest is kept
     _publish(league, algo, side, phase_index, phase_steps, name, final)
@@ -173,8 +195,11 @@ def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
     except NotFound:
         pass
     kind = learner_kind(league, side)
-    # A warm-started learner's first snapshot descends from its start.
-    parent = pool.latest_snapshot(league, side) or start_member(league, side)
+    # A warm-started learner's first snapshot descends from its start; an exploiter starts
+    # from scratch, and is nobody's parent.
+    parent = None
+    if name.startswith(f"{side}-"):
+        parent = pool.latest_snapshot(league, side) or start_member(league, side)
     module, model = algo.policy_module(), league.config.training.model.model_dump()
     pool.register_snapshot(
         league, name=name, side=side, kind=kind,
@@ -184,24 +209,34 @@ def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
         completes_phase=final)
 
 
-def start_learner(league: LeagueHandle, side: str,
+def start_learner(league: LeagueHandle, learner: str,
                   phase_index: int) -> tuple[LeagueSAC, Pointer | None]:
-    """The learner of `side` as phase `phase_index` starts, and its pointer (None if new).
+    """`learner` ("defender", "attacker" or "exploiter-pI") as phase `phase_index` starts, and
+    its pointer (None if new).
 
     A learner with a pointer is restored from its checkpoint: weights, optimisers, alpha,
-    replay and counters. A new one is fresh, or starts from its warm start when the config
-    names one (`warm_start.apply`), so a resumed league never re-applies the start.
+    replay and counters. A new main learner is fresh, or starts from its warm start when the
+    config names one (`warm_start.apply`), so a resumed league never re-applies the start. An
+    exploiter is always fresh, plays the current defender alone, and its curriculum spans its
+    own phase.
     """
     from .warm_start import apply
 
-    pointer = Pointer.read(league, side)
+    side = side_of(learner)
+    pointer = Pointer.read(league, learner)
     history = pointer.win_history if pointer else {}
-    algo = build_phase_algorithm(league, side, opponents_of(league, side),
-                                 seed_offset=1000 * phase_index, win_history=history)
+    if learner == side:
+        algo = build_phase_algorithm(league, side, opponents_of(league, side),
+                                     seed_offset=1000 * phase_index, win_history=history)
+    else:
+        algo = build_phase_algorithm(
+            league, side, opponents_of(league, side, [current_defender(league)]),
+            seed_offset=1000 * phase_index, win_history=history, mode="latest",
+            total_steps=league.config.phases[phase_index].env_steps)
     try:
         if pointer is not None:
             algo.restore_from_path(str(pointer.checkpoint_path(league)))
-        else:  # a new learner: its warm start, or else its prior start (they exclude each other)
+        elif learner == side:  # its warm start, or else its prior start (they exclude each other)
             apply(league, algo, side)
             algo.start_at_prior()
     except BaseException:
@@ -213,8 +248,8 @@ def start_learner(league: LeagueHandle, side: str,
 def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> None:
     """Train phase `phase` (a Phase row) to its target, snapshotting on the way."""
     plan = league.config.phases[phase.index]
-    side = phase.side
-    algo, pointer = start_learner(league, side, phase.index)
+    side, learner = phase.side, learner_of(league, phase.index)
+    algo, pointer = start_learner(league, learner, phase.index)
     try:
         done = 0
         if pointer is not None and pointer.phase == phase.index:
@@ -242,8 +277,8 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
                          f"{done:,}/{plan.env_steps:,} steps")
             final = done >= plan.env_steps
             if done >= next_snapshot or final:
-                _snapshot(league, algo, side, phase.index, min(done, plan.env_steps), history,
-                          final=final)
+                _snapshot(league, algo, learner, phase.index, min(done, plan.env_steps),
+                          history, final=final)
                 next_snapshot += every
             if not final:  # after a mid-phase snapshot too (the final one completes the phase)
                 leagues.record_phase_progress(league, phase.index, done)
