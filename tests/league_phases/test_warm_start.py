@@ -15,8 +15,8 @@ from arboids.league import curves, phases, warm_start
 from arboids.league.api.schemas import LeagueCreate
 from arboids.league.errors import LeagueError
 from arboids.league.services import leagues, pool
-from arboids.policies.kinds import module_spec
 from arboids.policies.controllers import controller_for
+from arboids.policies.kinds import module_spec
 from arboids.policies.snapshot import ModuleController, save_snapshot
 from pydantic import ValidationError
 from tiny_league import TRAINING, tiny_config
