@@ -15,6 +15,7 @@ import functools
 import json
 import math
 import os
+import shutil
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -154,6 +155,62 @@ def _run_league(handle: leagues.LeagueHandle, detach: bool) -> None:
     _plot_matrix(matrix.matrix(handle), matrix_plot)
     typer.echo(f"\ncross-play matrix plot: {matrix_plot}")
     typer.echo(f"training curves over phases: {plot_progress(handle, handle.directory / 'phases.png')}")
+    _print_robustness(handle)
+
+
+def _print_robustness(handle: leagues.LeagueHandle) -> None:
+    """Each defender snapshot against APF and the gauntlet, and the champion they give."""
+    from .champion import champion
+    from .curves import EVALUATIONS_FILE, read_rows
+
+    rows = [r for r in read_rows(handle.directory / EVALUATIONS_FILE)
+            if r.get("side") == "defender" and r.get("against") in ("scripted", "gauntlet")]
+    opponents = list(dict.fromkeys(r["opponent"] for r in rows))
+    if not rows:
+        return
+    typer.echo("\ndefender snapshots on the evaluation seeds (APF and the gauntlet; defender "
+               "success):")
+    typer.echo(f"  {'member':24s}" + "".join(f"{name:>12s}" for name in opponents))
+    table: dict[str, dict[str, str]] = {}
+    for row in rows:
+        table.setdefault(row["member"], {})[row["opponent"]] = row["defender_success"]
+    for member, cells in table.items():
+        typer.echo(f"  {member:24s}" + "".join(
+            f"{float(cells[name]):>12.1%}" if name in cells else f"{'-':>12s}"
+            for name in opponents))
+    best = champion(handle)
+    if best is not None:
+        typer.echo(f"champion (best worst case): {best.member}, worst {best.worst:.1%} against "
+                   f"{best.worst_opponent}, mean {best.mean:.1%} over {best.opponents}")
+
+
+@app.command("champion")
+@_friendly
+def champion_command(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
+                     as_json: JsonOption = False,
+                     export: Annotated[Path | None, typer.Option(
+                         help="Also copy the champion's snapshot (actor and critics) to this "
+                         "new directory.")] = None) -> None:
+    """The league's most robust defender snapshot: the best worst case against APF and the
+    gauntlet on the evaluation seeds (not the newest one)."""
+    from .champion import champion
+
+    handle = leagues.open_league(root, league)
+    best = champion(handle)
+    if best is None:
+        raise LeagueError(f"league {handle.name!r} has no evaluated defender snapshot yet")
+    if export is not None:
+        if export.exists():
+            raise LeagueError(f"{export} exists; give a new directory")
+        shutil.copytree(handle.path_of(pool.get_member(handle, best.member)), export)
+    if as_json:
+        typer.echo(json.dumps(best.as_dict(), indent=2))
+        return
+    typer.echo(f"{best.member}: worst {best.worst:.1%} against {best.worst_opponent}, mean "
+               f"{best.mean:.1%} over {best.opponents} opponents ({best.candidates} snapshots "
+               f"compared)")
+    if export is not None:
+        typer.echo(f"snapshot copied to {export}")
 
 
 @app.command("status")

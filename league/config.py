@@ -171,6 +171,9 @@ def check_database_url(value: str) -> str:
         url = make_url(value)
     except ArgumentError:
         raise ValueError("not a database URL: use sqlite:///PATH or postgresql://...") from None
+    if "@" in (url.host or ""):
+        # The driver would split at the first "@" and show the rest of the password as a host.
+        raise ValueError("the password holds a raw '@': percent-encode it as %40")
     if url.get_backend_name() not in ("sqlite", "postgresql", "postgres"):
         raise ValueError(f"a league is stored in SQLite or PostgreSQL, not "
                          f"{url.get_backend_name()!r}")

@@ -41,7 +41,9 @@ class Unavailable(LeagueError):
 # allows it). Neither names the scheme: a pattern that started at every letter of a long word and
 # scanned it for "://" backtracked quadratically. A failed match from one "://" stops at the next
 # "/", so the scans from successive "://" never overlap and the whole pass is linear.
-_URL_PASSWORD = re.compile(r"(?P<keep>://[^\s:/@]*:)[^\s@/]*@")
+# The password runs to the last "@" before the host, so that one holding a raw "@" is masked
+# whole.
+_URL_PASSWORD = re.compile(r"(?P<keep>://[^\s:/@]*:)[^\s/]*@")
 _QUERY_PASSWORD = re.compile(r"(?P<keep>[?&]password=)[^&\s]*", re.IGNORECASE)
 
 MAX_FIELD_CHARS = 80     # one part of an error's location (a dict key can be a megabyte)

@@ -102,7 +102,8 @@ def import_snapshot(league: LeagueHandle, source: Path, *, name: str,
         raise LeagueError(f"{source} is not a snapshot directory")
 
     from arboids.policies.kinds import SIDES
-    from arboids.policies.snapshot import controller_for, read_meta
+    from arboids.policies.controllers import controller_for
+    from arboids.policies.snapshot import read_meta
 
     try:
         found = read_meta(source)["kind"]

@@ -39,6 +39,7 @@ def test_passwords_are_masked_wherever_the_url_starts_and_before_the_cut():
     assert "s3cret" not in redact("x" * 5000 + "db://u:s3cret@h", 40)
     assert redact("host=h?password=s3cret&x=1") == "host=h?password=***&x=1"
     assert redact("http://host:8000/path") == "http://host:8000/path"  # a port is no password
+    assert redact("postgresql://u:p@ss@localhost/db") == "postgresql://u:***@localhost/db"
 
 
 def test_echoed_keys_and_messages_are_cut_to_a_bound():
