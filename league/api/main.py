@@ -34,13 +34,15 @@ def create_app(settings: Settings) -> FastAPI:
                   "The web dashboard is at `/`.")
     app.state.settings = settings
 
+    # The handlers are plain functions, so Starlette runs them in its thread pool: the text they
+    # clean can be as long as a request body, and must never hold up the event loop.
     @app.exception_handler(LeagueError)
-    async def league_error(_request: Request, error: LeagueError) -> JSONResponse:
+    def league_error(_request: Request, error: LeagueError) -> JSONResponse:
         code, detail = public_error(error, settings)
         return JSONResponse({"detail": detail}, status_code=code)
 
     @app.exception_handler(RequestValidationError)
-    async def invalid_request(_request: Request, error: RequestValidationError) -> JSONResponse:
+    def invalid_request(_request: Request, error: RequestValidationError) -> JSONResponse:
         # Never the rejected input: it may be NaN or a lone surrogate, which JSON cannot carry.
         errors = field_errors(error.errors())
         return JSONResponse({"detail": errors, "message": summary(errors)},
