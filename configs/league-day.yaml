@@ -35,6 +35,27 @@ sampling:
   k: 2.0
   window: 100
 # defender_sampling: {mode: mixture, scripted_weight: 0.5}
+# Every zoo strategy joins the attacker pool, its parameters drawn per episode (docs/zoo.md).
+zoo:
+  - {kind: rush}
+  - {kind: weave}
+  - {kind: evade}
+  - {kind: orbit}
+  - {kind: feint}
+  - {kind: repulse}
+  - {kind: juke}
+# Evaluation only: each strategy with fixed parameters outside its default ranges, so that no
+# learner has met them; the two feints and the wide orbit are the ones Boids loses most to
+# (docs/results.md). Every defender snapshot plays them on the evaluation seeds.
+gauntlet:
+  - {name: g-feint-near, kind: feint, params: {offset: 12.0, commit: 40.0, side: 1.0}}
+  - {name: g-feint-wide, kind: feint, params: {offset: 40.0, commit: 40.0, side: -1.0}}
+  - {name: g-orbit-wide, kind: orbit, params: {radius: 35.0, direction: 1.0, cone: 0.3}}
+  - {name: g-orbit-tight, kind: orbit, params: {radius: 14.0, direction: -1.0, cone: 1.5}}
+  - {name: g-weave-long, kind: weave, params: {amplitude: 1.4, wavelength: 40.0, phase: 0.0}}
+  - {name: g-rush-slow, kind: rush, params: {throttle: 0.5, aim_off: 0.35}}
+  - {name: g-juke-early, kind: juke, params: {trigger: 13.0, angle: 1.0}}
+  - {name: g-repulse-strong, kind: repulse, params: {attraction: 0.04, gain: 8000.0, reach: 15.0}}
 evaluation:
   episodes_per_cell: 100
   seed: 0
