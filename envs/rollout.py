@@ -89,12 +89,14 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
 
 def play(cfg: EnvConfig, defender: Controller, attacker: Controller, episodes: int, seed: int,
          batch: int = 1024, on_progress: Callable[[int], None] | None = None,
-         on_observation: Callable[[core.Observation], None] | None = None) -> np.ndarray:
+         on_observation: Callable[[core.Observation], None] | None = None,
+         on_state: Callable[[core.State], None] | None = None) -> np.ndarray:
     """Play `episodes` episodes, `batch` at a time; returns each episode's Outcome code.
 
     The result depends only on (cfg, controllers, episodes, seed, batch). `on_observation`
     sees the observations of the running episodes before every step (e.g. to collect the
-    states a controller visits).
+    states a controller visits). `on_state` sees their state after the reset and after every
+    step, the episodes that ended on that step included (e.g. to draw an episode).
     """
     rng = np.random.default_rng(seed)
     param_rng = np.random.default_rng([seed, PARAMETER_STREAM])
@@ -102,7 +104,7 @@ def play(cfg: EnvConfig, defender: Controller, attacker: Controller, episodes: i
     for start in range(0, episodes, batch):
         size = min(batch, episodes - start)
         codes[start:start + size] = play_batch(cfg, defender, attacker, size, rng, param_rng,
-                                               on_observation)
+                                               on_observation, on_state)
         if on_progress is not None:
             on_progress(size)
     return codes
@@ -110,9 +112,12 @@ def play(cfg: EnvConfig, defender: Controller, attacker: Controller, episodes: i
 
 def play_batch(cfg: EnvConfig, defender: Controller, attacker: Controller, size: int,
                rng: np.random.Generator, param_rng: np.random.Generator,
-               on_observation: Callable[[core.Observation], None] | None = None) -> np.ndarray:
+               on_observation: Callable[[core.Observation], None] | None = None,
+               on_state: Callable[[core.State], None] | None = None) -> np.ndarray:
     """One batch of episodes played to the end; finished rows are dropped as they end."""
     state, obs = core.reset(cfg, rng, size)
+    if on_state is not None:
+        on_state(state)
     defender_params = episode_params(defender, param_rng, size)
     attacker_params = episode_params(attacker, param_rng, size)
     codes = np.zeros(size, dtype=np.int8)
@@ -123,6 +128,8 @@ def play_batch(cfg: EnvConfig, defender: Controller, attacker: Controller, size:
         actions = np.concatenate([act(defender, obs.defender, defender_params),
                                   act(attacker, obs.attacker, attacker_params)[:, None]], 1)
         result = core.step(cfg, state, actions, core.sample_noise(cfg, rng, alive.size))
+        if on_state is not None:
+            on_state(result.state)
         ended = result.outcome != Outcome.RUNNING
         codes[alive[ended]] = result.outcome[ended]
         keep = ~ended

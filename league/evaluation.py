@@ -16,7 +16,7 @@ from typing import Any
 
 import ray
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import Controller, OutcomeCounts, play
+from arboids.envs.rollout import OutcomeCounts, play
 from arboids.policies.controllers import Member
 from tqdm import tqdm
 
@@ -24,7 +24,7 @@ from arboids.ray_connect import connect_ray
 
 from .domain.cells import MemberId, least_played_first
 from .domain.seeds import derive_seed
-from .errors import LeagueError, describe
+from .services.players import controller
 
 __all__ = ["CellResult", "CellSpec", "Member", "cell_seed",
            "cross_play_cells", "evaluate_against", "evaluate_cells", "least_played_first"]
@@ -71,30 +71,11 @@ def cell_seed(seed: int, defender_id: MemberId, attacker_id: MemberId) -> int:
     return derive_seed(seed, defender_id, attacker_id)
 
 
-class UnloadableMember(LeagueError):
-    """A member whose controller cannot be built: its snapshot is missing or corrupt."""
-
-
-def _controller(member: Member, side: str) -> Controller:
-    """The member's controller. A failure names the member and says why, with the member's name
-    for its path on the server: a bad snapshot fails every cell it plays, and a failed job's
-    message is public."""
-    try:
-        return member.controller(side)
-    except Exception as error:
-        if member.path is None:
-            raise UnloadableMember(f"member {member.member_id} cannot be built: "
-                                   f"{describe(error)}") from error
-        reason = describe(error).replace(member.path, str(member.member_id))
-        raise UnloadableMember(f"snapshot {member.member_id} cannot be loaded: {reason}") \
-            from error
-
-
 @ray.remote(num_cpus=1, scheduling_strategy="SPREAD")
 def _play_cell(spec: CellSpec, episodes: int, seed: int, env_cfg: EnvConfig,
                batch: int) -> CellResult:
     start = time.perf_counter()
-    defender, attacker = _controller(spec.defender, "defender"), _controller(spec.attacker, "attacker")
+    defender, attacker = controller(spec.defender, "defender"), controller(spec.attacker, "attacker")
     seed_of_cell = cell_seed(seed, spec.defender_id, spec.attacker_id)
     codes = play(env_cfg, defender, attacker, episodes, seed_of_cell, batch)
     return CellResult(spec.defender_id, spec.attacker_id, OutcomeCounts.from_outcomes(codes),

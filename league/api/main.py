@@ -15,7 +15,7 @@ from ..services import leagues
 from .deps import public_error
 from .guard import BodyGuard
 from .headers import SecurityHeaders
-from .routes import ensembles, evaluations, jobs, matrix, pool, ratings
+from .routes import ensembles, episodes, evaluations, jobs, matrix, pool, ratings
 from .settings import Settings, settings_from_env
 
 
@@ -48,7 +48,7 @@ def create_app(settings: Settings) -> FastAPI:
         return JSONResponse({"detail": errors, "message": summary(errors)},
                             status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
 
-    for module in (jobs, pool, ratings, matrix, evaluations, ensembles):
+    for module in (jobs, pool, ratings, matrix, episodes, evaluations, ensembles):
         app.include_router(module.router)
     dashboard.mount(app)
     app.add_middleware(BodyGuard, settings=settings, routes=app.router.routes)

@@ -97,6 +97,26 @@ class MatrixPublic(BaseModel):
     cells: list[CellPublic]
 
 
+class EpisodePublic(_Public):
+    """One episode of a pairing, as `services.episodes.episode` plays it."""
+
+    defender: str
+    attacker: str
+    seed: int
+    agility: float = Field(description="The episode's attacker agility L.")
+    n_defenders: int
+    outcome: Literal["breach", "collision", "capture", "passed", "timeout"]
+    defenders_win: bool = Field(description="A capture or a timeout.")
+    steps: int = Field(description="Actions taken; the outcome came on the last one.")
+    step_seconds: float = Field(description="Seconds per action.")
+    target_radius: float = Field(description="Metres: the attacker breaches inside it.")
+    capture_radius: float = Field(description="Metres: a defender this close captures.")
+    x: list[list[float]] = Field(description=(
+        "Metres, one row per step 0..steps, one column per boat: the defenders, then the attacker."))
+    y: list[list[float]] = Field(description="Metres, as `x`.")
+    heading: list[list[float]] = Field(description="Radians in (-pi, pi] from the x axis, as `x`.")
+
+
 class JobPublic(BaseModel):
     id: str
     league: str

@@ -136,9 +136,11 @@ def _blend(rate: float) -> str:
     return f"#{red:02x}{green:02x}{blue:02x}"
 
 
-def heatmap(defenders: Sequence[str], attackers: Sequence[str], cells: Sequence) -> Markup:
+def heatmap(defenders: Sequence[str], attackers: Sequence[str], cells: Sequence,
+            link: Callable[[str, str], str]) -> Markup:
     """Defender success per (defender row, attacker column); `cells` are the API's CellPublic.
-    A cell's hover text gives its outcome counts; a cell never played is left blank."""
+    A cell's hover text gives its outcome counts; a cell never played is left blank. Every
+    cell, played or not, links to `link(defender, attacker)` (its episode's page)."""
     by_pair = {(cell.defender, cell.attacker): cell for cell in cells}
     left = 16 + LETTER_WIDTH * max(map(len, defenders), default=4)
     # Column labels run up and to the right at 35 degrees from the middle of their column.
@@ -168,11 +170,12 @@ def heatmap(defenders: Sequence[str], attackers: Sequence[str], cells: Sequence)
                          f"collision {cell.collision}, passed {cell.passed}")
                 fill, text = _blend(cell.success_rate), f"{cell.success_rate:.0%}"
             ink = "#ffffff" if cell is not None and abs(cell.success_rate - 0.5) > 0.3 else "#1d2430"
-            content.append(_element(
+            content.append(_element("a", _element(
                 "g", _element("title", escape(hover))
                 + _element("rect", x=x, y=y, width=CELL_WIDTH - 2, height=CELL_HEIGHT - 2,
                            fill=fill, class_="cell")
                 + _element("text", text, x=x + CELL_WIDTH / 2 - 1, y=y + CELL_HEIGHT / 2 + 4,
                            text_anchor="middle", fill=ink, class_="cell-value"),
-                class_="matrix-cell", data_defender=defender, data_attacker=attacker))
+                class_="matrix-cell", data_defender=defender, data_attacker=attacker),
+                href=link(defender, attacker)))
     return _svg(width, height, "cross-play heat-map", content)

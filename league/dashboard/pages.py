@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from pathlib import Path
 from typing import Annotated, Any
+from urllib.parse import quote, urlencode
 
-from fastapi import APIRouter, FastAPI, Request, status
+from fastapi import APIRouter, FastAPI, Query, Request, status
 from fastapi import Path as PathParameter
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse
@@ -34,7 +35,7 @@ from ..api.schemas import (
 from ..api.settings import Settings
 from ..config import NAME_PATTERN
 from ..errors import LeagueError, field_errors, summary
-from ..services import ensembles, evaluations, jobs, leagues, matrix, pool, ratings
+from ..services import ensembles, episodes, evaluations, jobs, leagues, matrix, pool, ratings
 from . import charts
 
 HERE = Path(__file__).parent
@@ -158,9 +159,39 @@ def matrix_page(request: Request, league: Name, settings: SettingsDep):
     current = matrix_public(matrix.matrix(leagues.open_league(settings.root, league)))
     return _render(request, "matrix.html", {
         "league": league, "page": "matrix", "matrix": current,
-        "heatmap": charts.heatmap(current.defenders, current.attackers, current.cells),
+        "heatmap": charts.heatmap(current.defenders, current.attackers, current.cells,
+                                  lambda defender, attacker: _episode_url(league, defender,
+                                                                          attacker)),
     })
 
+
+@router.get("/ui/{league}/episode/{defender}/{attacker}")
+def episode_page(request: Request, league: Name, defender: Name, attacker: Name,
+                 settings: SettingsDep,
+                 seed: Annotated[int, Query(ge=0, le=episodes.MAX_SEED)] = 0,
+                 agility: Annotated[float | None, Query(ge=episodes.MIN_AGILITY,
+                                                        le=episodes.MAX_AGILITY)] = None):
+    # The page only checks the pairing; its script fetches the episode from the JSON route
+    # (with the same bounds), so an unknown member is a 404 page at once and the episode is
+    # played once per view.
+    episodes.pairing(leagues.open_league(settings.root, league), defender, attacker)
+    options = {} if agility is None else {"agility": agility}
+    return _render(request, "episode.html", {
+        "league": league, "page": "matrix", "defender": defender, "attacker": attacker,
+        "seed": seed, "agility": agility,
+        "source": f"/leagues/{league}/episode?" + urlencode(
+            {"defender": defender, "attacker": attacker, "seed": seed, **options}),
+        "previous": _episode_url(league, defender, attacker, seed - 1, **options)
+        if seed > 0 else None,
+        "next": _episode_url(league, defender, attacker, seed + 1, **options)
+        if seed < episodes.MAX_SEED else None,
+    })
+
+
+def _episode_url(league: str, defender: str, attacker: str, seed: int = 0, **options) -> str:
+    # Names from the database reach a URL quoted: one edited by hand may hold any character.
+    return (f"/ui/{league}/episode/{quote(defender, safe='')}/{quote(attacker, safe='')}?"
+            + urlencode({"seed": seed, **options}))
 
 def _ensembles(handle: leagues.LeagueHandle,
                settings: Settings) -> tuple[list[EnsemblePublic], list[tuple[str, str]]]:

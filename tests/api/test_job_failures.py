@@ -7,8 +7,8 @@ import json
 
 import pytest
 from arboids.league.domain.jobs import FillMatrix
-from arboids.league.evaluation import UnloadableMember, _controller
 from arboids.league.services import jobs
+from arboids.league.services.players import UnloadableMember, controller
 from arboids.policies.controllers import Member
 from ray.exceptions import RayTaskError
 
@@ -29,7 +29,7 @@ def test_a_corrupt_snapshot_is_named_without_its_path(tmp_path):
                                                     "model_config": {}}))
     (snapshot / "module.pt").write_bytes(b"\x0cnot a torch file")
     with pytest.raises(UnloadableMember) as caught:
-        _controller(Member("attacker-p1-1024", "attacker_sac", str(snapshot)), "attacker")
+        controller(Member("attacker-p1-1024", "attacker_sac", str(snapshot)), "attacker")
     assert str(caught.value).startswith("snapshot attacker-p1-1024 cannot be loaded: ")
     assert str(tmp_path) not in str(caught.value)
 

@@ -42,7 +42,7 @@ EPISODES_PER_ROUND = 16
 # Every page of the dashboard, on these leagues.
 PAGES = ["/", "/ui/demo", "/ui/demo/pool", "/ui/demo/ratings", "/ui/demo/matrix",
          "/ui/demo/members/defender-p2-2000", "/ui/demo/members/attacker-p1-2000",
-         "/ui/demo/members/boids", "/ui/tiny"]
+         "/ui/demo/members/boids", "/ui/tiny", "/ui/demo/episode/boids/apf?seed=2"]
 
 
 def build_demo_league(root: Path) -> leagues.LeagueHandle:

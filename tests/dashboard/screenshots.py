@@ -13,6 +13,8 @@ from pathlib import Path
 from arboids.league.api import Settings, create_app
 from arboids.league.services import leagues
 from dashboard_harness import TOKEN, build_demo_league, build_tiny_league, chromium, serving
+from selenium.webdriver.common.keys import Keys
+from selenium.webdriver.support.wait import WebDriverWait
 
 OUT = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
 SHOTS = {  # file name -> page
@@ -22,6 +24,7 @@ SHOTS = {  # file name -> page
     "member": "/ui/demo/members/defender-p0-2000",
     "ratings": "/ui/demo/ratings",
     "matrix": "/ui/demo/matrix",
+    "episode": "/ui/demo/episode/boids/apf?seed=0",
 }
 WIDTH = 1280
 
@@ -36,6 +39,10 @@ def main() -> None:
             for name, path in SHOTS.items():
                 _viewport(driver, 400)
                 driver.get(url + path)
+                if name == "episode":  # its last step and outcome, not wherever it is playing
+                    WebDriverWait(driver, 30).until(
+                        lambda d: d.find_element("id", "episode-step").is_enabled())
+                    driver.find_element("id", "episode-step").send_keys(Keys.END)
                 # The whole page: the viewport grows to the document's height.
                 _viewport(driver, driver.execute_script(
                     "return document.documentElement.scrollHeight"))

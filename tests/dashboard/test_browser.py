@@ -185,3 +185,53 @@ def test_a_running_job_is_cancelled_from_its_row_with_the_token_only(browser, ba
     _until(lambda: not browser.find_element("id", "jobs-refused").is_displayed(), timeout_s=30)
     assert not browser.find_element("css selector", f"{row} button.cancel").is_displayed()
     assert httpx.get(f"{base_url}/jobs/{job['id']}").json()["status"] == "cancelled"
+
+
+def _episode_step(browser) -> int:
+    """The step the episode page shows, from its clock ("step 12 of 165 · 2.4 s"); -1 while
+    the episode is still on its way."""
+    clock = browser.find_element("id", "episode-clock").text
+    return int(clock.split()[1]) if clock.startswith("step ") else -1
+
+
+def test_a_matrix_cell_plays_its_episode_on_the_canvas(browser, base_url):
+    from selenium.webdriver.common.keys import Keys
+
+    expected = httpx.get(f"{base_url}/leagues/demo/episode",
+                         params={"defender": "boids", "attacker": "apf", "seed": 0}).json()
+    _open(browser, f"{base_url}/ui/demo/matrix")
+    browser.find_element(
+        "css selector", 'g.matrix-cell[data-defender="boids"][data-attacker="apf"]').click()
+    _until(lambda: browser.current_url.endswith("/ui/demo/episode/boids/apf?seed=0"))
+
+    def frame() -> str:
+        return browser.execute_script(
+            "return document.getElementById('episode-canvas').toDataURL()")
+
+    # It plays by itself: the step advances and the picture changes with it. The server plays
+    # the episode first, which takes seconds on a busy host.
+    _until(lambda: _episode_step(browser) >= 1, timeout_s=60)
+    step, picture = _episode_step(browser), frame()
+    _until(lambda: _episode_step(browser) > step and frame() != picture)
+    outcome = browser.find_element("id", "episode-outcome")
+    assert not outcome.is_displayed()
+
+    play = browser.find_element("id", "episode-play")
+    play.click()
+    paused = _episode_step(browser)
+    time.sleep(0.5)
+    assert _episode_step(browser) == paused and play.text == "Play"
+
+    # The slider's End key shows the last step, and with it how the episode ended.
+    browser.find_element("id", "episode-step").send_keys(Keys.END)
+    _until(outcome.is_displayed)
+    steps = expected["steps"]
+    assert _episode_step(browser) == steps
+    assert outcome.text.startswith(
+        f"{expected['outcome'].capitalize()} at step {steps} ({steps * 0.2:.1f} s")
+    assert outcome.text.endswith("the attacker wins." if not expected["defenders_win"]
+                                 else "the defenders win.")
+    assert play.text == "Replay"
+    play.click()
+    _until(lambda: 1 <= _episode_step(browser) < steps and not outcome.is_displayed())
+    assert _errors(browser) == []

@@ -51,6 +51,38 @@ def test_malformed_names_in_urls_are_refused_like_the_api_does(client, path):
     assert "should match pattern" in response.text
 
 
+def test_every_matrix_cell_links_to_its_episode(client):
+    page = client.get("/ui/demo/matrix").text
+    links = re.findall(r'<a href="(/ui/demo/episode/[^"]+)"><g class="matrix-cell" '
+                       r'data-defender="([^"]+)" data-attacker="([^"]+)"', page)
+    assert len(links) == 4 * 3
+    assert all(href == f"/ui/demo/episode/{d}/{a}?seed=0" for href, d, a in links)
+
+
+def test_the_episode_page_names_its_json_and_its_neighbouring_seeds(client):
+    page = client.get("/ui/demo/episode/boids/apf?seed=5&agility=2.5").text
+    assert 'data-source="/leagues/demo/episode?defender=boids&amp;attacker=apf&amp;seed=5&amp;' \
+           'agility=2.5"' in page
+    assert 'href="/ui/demo/episode/boids/apf?seed=4&amp;agility=2.5"' in page
+    assert 'href="/ui/demo/episode/boids/apf?seed=6&amp;agility=2.5"' in page
+    assert "?seed=-1" not in client.get("/ui/demo/episode/boids/apf").text
+    assert re.findall(r"<script[^>]*>", page) == [
+        '<script src="/static/dashboard.js" defer>', '<script src="/static/episode.js" defer>']
+
+
+@pytest.mark.parametrize("path, code, message", [
+    ("/ui/demo/episode/boids/ghost", 404, "no member &#39;ghost&#39;"),
+    ("/ui/demo/episode/apf/boids", 400, "apf plays the attacker side"),
+    ("/ui/demo/episode/boids/apf?seed=-1", 422, "query.seed"),
+    ("/ui/demo/episode/boids/apf?agility=0", 422, "query.agility"),
+    ("/ui/demo/episode/Boids/apf", 422, "should match pattern"),
+])
+def test_a_bad_episode_page_is_refused_like_the_api_does(client, path, code, message):
+    response = client.get(path)
+    assert response.status_code == code and message in response.text
+    assert response.headers["content-type"].startswith("text/html")
+
+
 def test_a_path_in_a_name_matches_no_page(client):
     assert client.get("/ui/demo/members/..%2F..%2Fleague.yaml").status_code == 404
 
