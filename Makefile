@@ -2,7 +2,7 @@ PY ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: main test bench
+.PHONY: main test unit bench
 
 # Create the virtual environment and install the project (again whenever pyproject.toml changes).
 $(STAMP): pyproject.toml
@@ -17,6 +17,10 @@ main: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/pytest
+
+# The unit tier: no Ray, no compiled step, no browser, no other process (tests/conftest.py).
+unit: $(STAMP)
+	$(VENV)/bin/pytest -m unit
 
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/env_throughput.py

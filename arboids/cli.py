@@ -87,7 +87,7 @@ def evaluate(
     from tqdm import tqdm
 
     from arboids.envs import EnvConfig
-    from arboids.envs.rollout import OutcomeCounts, play
+    from arboids.envs.rollout import count_outcomes, play
 
     agilities = _parse_agilities(agility)
     try:
@@ -103,7 +103,7 @@ def evaluate(
             bar.set_postfix(L=L)
             codes = play(cfg, defend, attack, episodes, seed, batch, on_progress=bar.update)
             results.append({"agility": L, "defenders": defenders,
-                            **OutcomeCounts.from_outcomes(codes).as_dict()})
+                            **count_outcomes(codes).as_dict()})
     if as_json:
         typer.echo(json.dumps({"results": results}))
     else:
@@ -189,6 +189,8 @@ def episode(
 def train(
     config: Annotated[Path, typer.Option(exists=True, dir_okay=False, help="Training config YAML.")],
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/<name>-<time>).")] = None,
+    verbose: Annotated[bool, typer.Option(help="Also print Ray's and RLlib's own log lines "
+                                          "(always in the run directory's libraries.log).")] = False,
 ):
     """Train a defender with RLlib SAC against its config's frozen attacker pool (default APF)."""
     from arboids.league.errors import describe
@@ -201,7 +203,7 @@ def train(
         _refuse(describe(err))
     from arboids.training.train import train as run_training
 
-    typer.echo(f"run directory: {run_training(config, out)}")
+    typer.echo(f"run directory: {run_training(config, out, verbose)}")
 
 
 @app.command()

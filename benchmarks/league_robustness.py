@@ -28,10 +28,12 @@ from pathlib import Path
 import numpy as np
 from arboids.envs import EnvConfig
 from arboids.envs.outcomes import Outcome
-from arboids.envs.rollout import play, wilson_interval
+from arboids.envs.rollout import play
 from arboids.league.services import leagues, pool
 from arboids.policies.controllers import controller_for
 from arboids.policies.snapshot import MODULE_FILE, read_meta, resolve_snapshot
+
+from arboids.stats import wilson_interval
 
 SUCCESS = (Outcome.CAPTURE, Outcome.TIMEOUT)
 

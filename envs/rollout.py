@@ -10,9 +10,10 @@ to a comparison leaves every other controller's episodes as they were.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
+
+from arboids.stats import OutcomeCounts
 
 from . import core
 from .config import EnvConfig
@@ -34,57 +35,11 @@ def act(controller: Controller, obs: np.ndarray, params: np.ndarray | None) -> n
     return controller(obs, params) if isinstance(controller, ScriptedController) else controller(obs)
 
 
-@dataclass(frozen=True)
-class OutcomeCounts:
-    """Outcomes of a set of evaluation episodes."""
-
-    episodes: int
-    breach: int
-    collision: int
-    capture: int
-    passed: int
-    timeout: int
-
-    @property
-    def successes(self) -> int:
-        return self.capture + self.timeout
-
-    @property
-    def success_rate(self) -> float:
-        return self.successes / self.episodes if self.episodes else float("nan")
-
-    def ci95(self) -> tuple[float, float]:
-        return wilson_interval(self.successes, self.episodes)
-
-    @classmethod
-    def from_outcomes(cls, codes: np.ndarray) -> OutcomeCounts:
-        counts = np.bincount(codes.astype(np.intp), minlength=len(Outcome))
-        named = {name: int(counts[o]) for o, name in zip(Outcome, OUTCOME_NAMES) if o != Outcome.RUNNING}
-        return cls(episodes=int(codes.size), **named)
-
-    def as_dict(self) -> dict:
-        low, high = self.ci95()
-        return {
-            "episodes": self.episodes,
-            "success_rate": self.success_rate,
-            "ci95": [low, high],
-            "capture": self.capture,
-            "breach": self.breach,
-            "collision": self.collision,
-            "timeout": self.timeout,
-            "passed": self.passed,
-        }
-
-
-def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
-    """95% Wilson score interval for a binomial proportion."""
-    if trials == 0:
-        return (0.0, 1.0)
-    p = successes / trials
-    denom = 1 + z**2 / trials
-    centre = (p + z**2 / (2 * trials)) / denom
-    half = z * np.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
-    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+def count_outcomes(codes: np.ndarray) -> OutcomeCounts:
+    """How many of the episodes with these Outcome codes ended each way."""
+    counts = np.bincount(codes.astype(np.intp), minlength=len(Outcome))
+    named = {name: int(counts[o]) for o, name in zip(Outcome, OUTCOME_NAMES) if o != Outcome.RUNNING}
+    return OutcomeCounts(episodes=int(codes.size), **named)
 
 
 def play(cfg: EnvConfig, defender: Controller, attacker: Controller, episodes: int, seed: int,

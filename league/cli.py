@@ -20,18 +20,21 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import typer
 from pydantic import ValidationError
 
 from arboids.config_files import ConfigError
 
-from .config import load_league_config
 from .domain.jobs import Evaluate, Exploit, FillMatrix, JobParams, RunPhases
 from .errors import LeagueError, describe, field_errors
 from .lock import LeagueLocked
-from .services import Progress, ensembles, evaluations, jobs, leagues, matrix, pool, ratings
+
+# The services load SQLAlchemy and Alembic: each command imports those it uses, so that `--help`
+# and the commands that need no league start without them.
+if TYPE_CHECKING:
+    from .services import Progress, evaluations, leagues, matrix
 
 app = typer.Typer(help="Adversarial league: pool, cross-play matrix, ratings, ensembles.",
                   no_args_is_help=True)
@@ -47,6 +50,9 @@ DetachOption = Annotated[bool, typer.Option(
     "--detach", help="Queue the job and let a worker run it in the background (on the Ray "
     "cluster when RAY_ADDRESS is set); print its id.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")]
+VerboseOption = Annotated[bool, typer.Option(
+    "--verbose", help="Also print Ray's and RLlib's own log lines (always in the league's "
+    "libraries.log).")]
 DEFAULT_ROOT = Path("leagues")
 EXIT_REFUSED = 2  # a bad input or a refusal: the message says which
 EXIT_BUSY = 3  # another process is writing the league: try again later
@@ -98,15 +104,23 @@ def _flag(field: str) -> str:
     return f"--{field}" if field in ("episodes", "steps", "against") else field.upper()
 
 
-def _job(handle: leagues.LeagueHandle, params: JobParams, detach: bool, label: str):
+def _job(handle: leagues.LeagueHandle, params: JobParams, detach: bool, label: str,
+         verbose: bool = False):
     """Run a job here with a progress bar and return its result; with `detach`, submit it to a
-    worker instead, print its id and return None."""
+    worker instead, print its id and return None. The libraries' log lines go to the league's
+    libraries.log, and with `verbose` to the terminal too."""
+    from arboids.library_logs import route_library_logs
+
+    from .services import jobs
+
     if detach:
         job = jobs.submit_job(handle, params)
         typer.echo(f"job {job.id} ({job.kind}) queued for a {job.runner} worker; follow it with "
                    f"`arboids league jobs {job.id}`")
         return None
     job = jobs.create_job(handle, params)
+    log = route_library_logs(handle.directory, verbose)
+    typer.echo(f"Ray's and RLlib's log: {log}" + ("" if verbose else " (--verbose prints it too)"))
     with _bar(label) as progress:
         return jobs.run_job(handle, job.id, progress)
 
@@ -119,6 +133,9 @@ def _rate(value: float) -> str:
 @_friendly
 def init(config: Annotated[Path, typer.Argument(help="League YAML config.")]) -> None:
     """Create a league (directory, database, scripted pool) from CONFIG without training."""
+    from .config import load_league_config
+    from .services import leagues
+
     league = leagues.create_league(load_league_config(config))
     typer.echo(f"league {league.name!r} ready in {league.directory}")
 
@@ -126,28 +143,35 @@ def init(config: Annotated[Path, typer.Argument(help="League YAML config.")]) ->
 @app.command()
 @_friendly
 def start(config: Annotated[Path, typer.Argument(help="League YAML config.")],
-          detach: DetachOption = False) -> None:
+          detach: DetachOption = False, verbose: VerboseOption = False) -> None:
     """Create the league from CONFIG and run its phases, then the matrix and the ratings.
 
     Starting a league that exists with the same config resumes it.
     """
-    _run_league(leagues.create_league(load_league_config(config)), detach)
+    from .config import load_league_config
+    from .services import leagues
+
+    _run_league(leagues.create_league(load_league_config(config)), detach, verbose)
 
 
 @app.command()
 @_friendly
 def resume(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
-           detach: DetachOption = False) -> None:
+           detach: DetachOption = False, verbose: VerboseOption = False) -> None:
     """Continue a league from its last snapshot (a killed job loses no completed work)."""
-    _run_league(leagues.open_league(root, league), detach)
+    from .services import leagues
+
+    _run_league(leagues.open_league(root, league), detach, verbose)
 
 
-def _run_league(handle: leagues.LeagueHandle, detach: bool) -> None:
-    _job(handle, _params(RunPhases), detach, "league")
+def _run_league(handle: leagues.LeagueHandle, detach: bool, verbose: bool) -> None:
+    from .services import matrix, ratings
+
+    _job(handle, _params(RunPhases), detach, "league", verbose)
     if detach:
         return
-    from .api.schemas import ratings_public
     from .curves import plot_progress
+    from .services.views import ratings_public
 
     typer.echo(f"league {handle.name!r}: every phase completed\n")
     _print_ratings(ratings_public(ratings.ratings(handle), ratings.nash(handle)))
@@ -170,13 +194,14 @@ def _print_robustness(handle: leagues.LeagueHandle) -> None:
         return
     typer.echo("\ndefender snapshots on the evaluation seeds (APF and the gauntlet; defender "
                "success):")
-    typer.echo(f"  {'member':24s}" + "".join(f"{name:>12s}" for name in opponents))
+    width = max(8, *(len(name) + 2 for name in opponents))
+    typer.echo(f"  {'member':24s}" + "".join(f"{name:>{width}s}" for name in opponents))
     table: dict[str, dict[str, str]] = {}
     for row in rows:
         table.setdefault(row["member"], {})[row["opponent"]] = row["defender_success"]
     for member, cells in table.items():
         typer.echo(f"  {member:24s}" + "".join(
-            f"{float(cells[name]):>12.1%}" if name in cells else f"{'-':>12s}"
+            f"{float(cells[name]):>{width}.1%}" if name in cells else f"{'-':>{width}s}"
             for name in opponents))
     best = champion(handle)
     if best is not None:
@@ -194,6 +219,7 @@ def champion_command(root: RootOption = DEFAULT_ROOT, league: LeagueOption = Non
     """The league's most robust defender snapshot: the best worst case against APF and the
     gauntlet on the evaluation seeds (not the newest one)."""
     from .champion import champion
+    from .services import leagues, pool
 
     handle = leagues.open_league(root, league)
     best = champion(handle)
@@ -218,10 +244,12 @@ def champion_command(root: RootOption = DEFAULT_ROOT, league: LeagueOption = Non
 def show_status(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
            as_json: JsonOption = False) -> None:
     """Phases, pool size, matrix coverage and recent jobs."""
+    from .services import jobs, leagues
+
     handle = leagues.open_league(root, league)
     current = leagues.status(handle)
     if as_json:
-        from .api.schemas import league_public
+        from .services.views import league_public
         typer.echo(league_public(current).model_dump_json(indent=2))
         return
     typer.echo(f"league {current.name} ({current.directory}), config {current.config_hash}")
@@ -243,9 +271,11 @@ def list_pool(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
              help="Only this side's members.")] = None,
          as_json: JsonOption = False) -> None:
     """The frozen pool: scripted members, snapshots and imports."""
+    from .services import leagues, pool
+
     members = pool.pool(leagues.open_league(root, league), side)
     if as_json:
-        from .api.schemas import MemberPublic
+        from .services.views import MemberPublic
         typer.echo(json.dumps([MemberPublic.model_validate(m).model_dump(mode="json")
                                for m in members], indent=2))
         return
@@ -262,7 +292,8 @@ def show_ratings(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             nash: Annotated[bool, typer.Option(help="Add Nash averaging of the matrix.")] = False,
             as_json: JsonOption = False) -> None:
     """Leaderboards per role (OpenSkill mu, sigma; sorted by mu - 3 sigma)."""
-    from .api.schemas import ratings_public
+    from .services import leagues, ratings
+    from .services.views import ratings_public
 
     handle = leagues.open_league(root, league)
     public = ratings_public(ratings.ratings(handle), ratings.nash(handle) if nash else None)
@@ -304,6 +335,8 @@ def show_matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
                callback=image_path)] = None,
            as_json: JsonOption = False, detach: DetachOption = False) -> None:
     """The cross-play matrix: defender success rate for each defender x attacker cell."""
+    from .services import leagues, matrix
+
     params = _params(FillMatrix, episodes=episodes)  # checked with or without --fill
     handle = leagues.open_league(root, league)
     if fill:
@@ -316,7 +349,7 @@ def show_matrix(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
         _plot_matrix(current, plot)
         typer.echo(f"heatmap written to {plot}", err=True)
     if as_json:
-        from .api.schemas import matrix_public
+        from .services.views import matrix_public
         typer.echo(matrix_public(current).model_dump_json(indent=2))
         return
     width = max([len(a.name) for a in current.attackers] + [6])
@@ -378,6 +411,8 @@ def evaluate(member: Annotated[str, typer.Argument(help="Pool member name.")],
              root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
              as_json: JsonOption = False, detach: DetachOption = False) -> None:
     """MEMBER against the pool or an ensemble: per opponent, mixture, worst, overfitting."""
+    from .services import leagues
+
     handle = leagues.open_league(root, league)
     result = _job(handle, _params(Evaluate, member=member, against=against), detach,
                   f"evaluate {member}")
@@ -423,6 +458,8 @@ def exploit(defender: Annotated[str, typer.Argument(help="Defender pool member t
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             as_json: JsonOption = False, detach: DetachOption = False) -> None:
     """Exploitability probe: train a fresh attacker against DEFENDER, compare with APF."""
+    from .services import leagues
+
     handle = leagues.open_league(root, league)
     result = _job(handle, _params(Exploit, defender=defender, steps=steps), detach,
                   f"exploit {defender}")
@@ -442,6 +479,8 @@ def import_(source: Annotated[Path, typer.Argument(help="Snapshot directory to i
             name: Annotated[str, typer.Option(help="Pool member name for it.")],
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None) -> None:
     """Add a user's snapshot to the pool (copied into the league, checked to load)."""
+    from .services import jobs, leagues, pool
+
     handle = leagues.open_league(root, league)
     with jobs.writing(handle):
         member = pool.import_snapshot(handle, source, name=name)
@@ -454,7 +493,8 @@ def show_jobs(job_id: Annotated[str | None, typer.Argument(help="One job (all if
               = None, root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
               as_json: JsonOption = False) -> None:
     """The league's jobs, newest first, or one job with the tail of its log."""
-    from .api.schemas import job_public
+    from .services import jobs, leagues
+    from .services.views import job_public
 
     if job_id is not None:
         handle, job = jobs.find_job(root, job_id)
@@ -478,6 +518,8 @@ def show_jobs(job_id: Annotated[str | None, typer.Argument(help="One job (all if
 def cancel(job_id: Annotated[str, typer.Argument(help="The job to cancel.")],
            root: RootOption = DEFAULT_ROOT) -> None:
     """Cancel a queued or running job; the league resumes from its last snapshot."""
+    from .services import jobs
+
     handle, _ = jobs.find_job(root, job_id)
     job = jobs.cancel_job(handle, job_id)
     typer.echo(f"job {job.id}: {job.status}")
@@ -488,6 +530,8 @@ def cancel(job_id: Annotated[str, typer.Argument(help="The job to cancel.")],
 def worker(job_id: Annotated[str, typer.Argument(help="The queued job to run.")],
            root: RootOption = DEFAULT_ROOT, league: LeagueOption = None) -> None:
     """Run a queued job from its row (what the API and --detach start, here or on Ray)."""
+    from .services import jobs, leagues
+
     handle = leagues.open_league(root, league) if league else jobs.find_job(root, job_id)[0]
     _log_to(jobs.log_path(handle, job_id))
     shown = -1
@@ -526,6 +570,8 @@ def ensemble_create(
     root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
 ) -> None:
     """Store a named mixture of attacker pool members, e.g. `apf=0.5 a-p1-s3000=0.5`."""
+    from .services import ensembles, leagues
+
     weights = {}
     for item in members:
         member, _, weight = item.partition("=")
@@ -544,6 +590,8 @@ def ensemble_show(name: Annotated[str | None, typer.Argument(help="Ensemble (all
                   = None, root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
                   as_json: JsonOption = False) -> None:
     """An ensemble's members and normalised weights."""
+    from .services import ensembles, leagues
+
     handle = leagues.open_league(root, league)
     names = [name] if name is not None else ensembles.list_ensembles(handle)
     mixes = {n: ensembles.get_ensemble(handle, n).mixture() for n in names}

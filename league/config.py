@@ -31,7 +31,8 @@ from sqlalchemy.exc import ArgumentError
 from arboids.config_files import read_config_mapping
 from arboids.training.config import TrainingSettings
 
-NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
+from .domain.limits import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN
+
 LEAGUE_FILE = "league.yaml"  # the config copy kept inside the league directory
 DATABASE_FILE = "league.db"
 
@@ -40,8 +41,6 @@ Side = Literal["defender", "attacker"]
 # The league's own numbers are strict (no true for 1, no "10" for 10), as its JSON schema says.
 # Upper bounds: counts and seeds are stored in 32-bit integer columns (PostgreSQL's INTEGER), and
 # round r of a cell is stored under seed + r, so seeds stay far enough below 2**31 for every round.
-MAX_ENV_STEPS = 1_000_000_000
-MAX_EPISODES = 1_000_000
 MAX_SEED = 2**30
 MAX_SNAPSHOT_EPISODES = 10_000  # played inside the training process at every snapshot
 MAX_PATH_LENGTH = 4096  # Linux's PATH_MAX

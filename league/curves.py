@@ -28,9 +28,10 @@ from .services import leagues, pool
 from .services.leagues import LeagueHandle
 
 if TYPE_CHECKING:  # torch and RLlib load only where a snapshot is evaluated
-    from arboids.envs.rollout import OutcomeCounts
     from arboids.policies.controllers import Member
     from ray.rllib.core.rl_module.rl_module import RLModule
+
+    from arboids.stats import OutcomeCounts
 
     from .config import ScriptedAttackerConfig
 
@@ -103,7 +104,7 @@ def evaluate_learner(league: LeagueHandle, module: RLModule, side: str,
                      opponent: Member) -> OutcomeCounts:
     """`evaluation.snapshot_episodes` episodes of the learner's `module` (deterministic) against
     `opponent`, from `evaluation.seed` on the league's env: their OutcomeCounts."""
-    from arboids.envs.rollout import OutcomeCounts, play
+    from arboids.envs.rollout import count_outcomes, play
     from arboids.policies.snapshot import ModuleController
 
     other = opponent.controller("attacker" if side == "defender" else "defender")
@@ -112,7 +113,7 @@ def evaluate_learner(league: LeagueHandle, module: RLModule, side: str,
     settings = league.config.evaluation
     codes = play(league.config.env, defender, attacker, settings.snapshot_episodes, settings.seed,
                  settings.batch)
-    return OutcomeCounts.from_outcomes(codes)
+    return count_outcomes(codes)
 
 
 def record_snapshot_evaluations(league: LeagueHandle, module: RLModule, side: str,

@@ -16,14 +16,15 @@ from typing import Any
 
 import ray
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import OutcomeCounts, play
+from arboids.envs.rollout import count_outcomes, play
 from arboids.policies.controllers import Member
 from tqdm import tqdm
 
 from arboids.ray_connect import connect_ray
+from arboids.seeds import derive_seed
+from arboids.stats import OutcomeCounts
 
 from .domain.cells import MemberId, least_played_first
-from .domain.seeds import derive_seed
 from .services.players import controller
 
 __all__ = ["CellResult", "CellSpec", "Member", "cell_seed",
@@ -78,7 +79,7 @@ def _play_cell(spec: CellSpec, episodes: int, seed: int, env_cfg: EnvConfig,
     defender, attacker = controller(spec.defender, "defender"), controller(spec.attacker, "attacker")
     seed_of_cell = cell_seed(seed, spec.defender_id, spec.attacker_id)
     codes = play(env_cfg, defender, attacker, episodes, seed_of_cell, batch)
-    return CellResult(spec.defender_id, spec.attacker_id, OutcomeCounts.from_outcomes(codes),
+    return CellResult(spec.defender_id, spec.attacker_id, count_outcomes(codes),
                       seed, seed_of_cell, ray.get_runtime_context().get_node_id(),
                       time.perf_counter() - start)
 

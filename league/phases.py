@@ -5,7 +5,7 @@
 
 In a phase one side learns on the training engine (`arboids.training.build_algorithm`, the same
 one `arboids train` uses); the other side is frozen and plays inside the batched env runner
-(`opponents.FrozenOpponents`): each episode draws its opponent from the frozen side's pool.
+(`arboids.training.opponents.FrozenOpponents`): each episode draws its opponent from the frozen side's pool.
 A learner keeps its own weights, optimiser, alpha, replay and curriculum across phases (its
 curriculum spans all of its phases: `LeagueConfig.learner_steps`): its RLlib checkpoint lives
 in `learners/<side>/`, and `latest.json` there names the newest complete one, relative to the
@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING
 from arboids.policies.controllers import Member
 from arboids.policies.kinds import other_side
 from tqdm import tqdm
+
+from arboids.stats import rate_text
 
 from . import curves
 from .domain.ensembles import pool_mixture
@@ -264,13 +266,14 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
         leagues.record_phase_progress(league, phase.index, done)
         bar = tqdm(total=plan.env_steps, initial=done, unit="step", leave=False,
                    desc=f"phase {phase.index} ({side})")
+        success = float("nan")  # no training episode has finished yet
         while done < plan.env_steps:
             algo.train()
             done = algo.env_steps - start
             counts, history = collect_training_outcomes(algo)
             if sum(counts.values()):
                 success = curves.record_training(league, phase.index, side, done, counts)
-                bar.set_postfix(defender_success=f"{success:.0%}")
+            bar.set_postfix(defender_success=rate_text(success))
             bar.update(min(done, plan.env_steps) - bar.n)
             if progress is not None:
                 progress(min(done / plan.env_steps, 1.0), f"phase {phase.index} ({side}): "
@@ -287,9 +290,24 @@ def run_phase(league: LeagueHandle, phase, progress: Progress | None = None) -> 
         algo.stop()
 
 
+def evaluate_starts(league: LeagueHandle) -> None:
+    """Each learner's warm start on the snapshot opponents (evaluations.csv, at league step 0),
+    so that the league's snapshots are compared with where they began."""
+    from arboids.policies.snapshot import load_module
+
+    from .warm_start import start_member
+
+    for side in ("defender", "attacker"):
+        member = start_member(league, side)
+        if member is not None:
+            curves.record_snapshot_evaluations(league, load_module(league.path_of(member), side),
+                                               side, 0, 0, member.name)
+
+
 def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     """Every phase not completed yet (resuming a killed one), then the matrix and the ratings."""
     pool.sweep_orphans(league)
+    evaluate_starts(league)
     total = len(league.config.phases)
     while (phase := leagues.next_phase(league)) is not None:
         def phase_progress(fraction: float, message: str, index=phase.index) -> None:

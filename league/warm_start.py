@@ -33,13 +33,13 @@ from arboids.training.algorithm import LeagueSAC, learner_kind
 
 from .config import InitConfig, LeagueConfig
 from .errors import LeagueError, NotFound
-from .services import leagues, pool
-from .services.leagues import LeagueHandle
+from .services import pool
+from .services.handle import SCRIPTED_MEMBERS, LeagueHandle
 from .storage.models import PoolMember
 
 logger = logging.getLogger(__name__)
 CRITIC_PREFIXES = ("qf", "target_qf")  # the twin critics and their targets, in a state_dict
-SCRIPTED_NAMES = {name for name, _, _ in leagues.SCRIPTED_MEMBERS}
+SCRIPTED_NAMES = {name for name, _, _ in SCRIPTED_MEMBERS}
 
 
 def init_member_name(config: LeagueConfig, side: str) -> str | None:

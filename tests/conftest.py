@@ -1,12 +1,18 @@
 """Suite-wide fixtures. One Ray instance serves every test that needs Ray. Tests that run on each
 database backend take `database_url`: a SQLite file, then a fresh PostgreSQL schema.
 
+Tests come in two tiers. The `unit` tier (`make unit`, `pytest -m unit`) runs no Ray, no compiled
+step, no browser and no other process; every test is in it unless it is marked `slow`, which
+this file does for the tests that use Ray or the browser. A unit test that starts a process
+fails, saying so, and is marked `slow` by hand.
+
 PostgreSQL tests use a database created for this test run (`arboids_test_<random>`, dropped at
 the end) and a fresh schema per test. Without a reachable server they are skipped, except in CI
 (`CI=true`), where they fail: CI must exercise both backends.
 """
 
 import os
+import subprocess
 import uuid
 
 import psycopg
@@ -15,6 +21,27 @@ from arboids.league.services import leagues
 from psycopg import sql
 
 ADMIN_URL = os.environ.get("ARBOIDS_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")
+SLOW_FIXTURES = {"ray_local", "browser"}  # Ray (and the compiled SAC step, which needs it), Chromium
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+        if item.get_closest_marker("slow") is None:
+            item.add_marker(pytest.mark.unit)
+
+
+@pytest.fixture(autouse=True)
+def _unit_tests_start_no_process(request, monkeypatch):
+    """Keeps the unit tier fast and honest: run as the tier (`-m unit`), a process started from
+    one of its tests fails it."""
+    if "unit" in request.config.option.markexpr and request.node.get_closest_marker("unit"):
+        def refuse(*args, **kwargs):
+            raise RuntimeError(f"{request.node.nodeid} starts a process ({args[0] if args else kwargs}): "
+                               "mark it @pytest.mark.slow")
+
+        monkeypatch.setattr(subprocess, "Popen", refuse)
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,7 @@ from __future__ import annotations
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import OutcomeCounts, play
+from arboids.envs.rollout import count_outcomes, play
 from arboids.envs.scripted import ScriptedController
 from arboids.policies.snapshot import ModuleController
 
@@ -22,4 +22,4 @@ def evaluate(module: RLModule, env: EnvConfig, settings: EvalSettings) -> dict:
     controller = ModuleController(module)
     codes = play(cfg, controller, ScriptedController("apf"), settings.episodes, settings.seed,
                  batch=settings.episodes)
-    return {**OutcomeCounts.from_outcomes(codes).as_dict(), "mean_theta": controller.mean_theta}
+    return {**count_outcomes(codes).as_dict(), "mean_theta": controller.mean_theta}

@@ -33,9 +33,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from arboids.envs.config import EnvConfig  # noqa: E402
-from arboids.envs.rollout import OutcomeCounts, play  # noqa: E402
+from arboids.envs.rollout import count_outcomes, play  # noqa: E402
 from arboids.envs.scripted import ScriptedController  # noqa: E402
 from arboids.policies.snapshot import load_controller  # noqa: E402
+from arboids.stats import OutcomeCounts  # noqa: E402
 
 from .config import TrainConfig  # noqa: E402
 
@@ -52,7 +53,7 @@ def read_curve(run_dir: Path) -> list[dict]:
 
 
 def outcomes_against_apf(controller, env: EnvConfig, episodes: int, seed: int) -> OutcomeCounts:
-    return OutcomeCounts.from_outcomes(play(env, controller, ScriptedController("apf"), episodes,
+    return count_outcomes(play(env, controller, ScriptedController("apf"), episodes,
                                             seed, batch=episodes))
 
 
@@ -108,7 +109,7 @@ def plot_curves(curves: dict[str, list[dict]], boids: float, path: Path) -> None
 
 def boids_success(env: EnvConfig, episodes: int, seed: int) -> float:
     """Success rate of the Boids prior against APF: the reference line of the curve figures."""
-    return OutcomeCounts.from_outcomes(play(env, ScriptedController("boids"), ScriptedController("apf"),
+    return count_outcomes(play(env, ScriptedController("boids"), ScriptedController("apf"),
                                             episodes, seed, batch=episodes)).success_rate
 
 

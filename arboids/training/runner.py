@@ -52,8 +52,9 @@ from arboids.envs import core
 from arboids.envs.config import EnvConfig
 from arboids.envs.outcomes import OUTCOME_NAMES, Outcome, defenders_win
 from arboids.envs.scripted import MAX_PARAMS
-from arboids.league.opponents import FrozenOpponents
 from arboids.policies.kinds import MODULES, observation_space, other_side
+
+from .opponents import FrozenOpponents
 
 
 @dataclass(frozen=True)

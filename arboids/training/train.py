@@ -38,7 +38,9 @@ from arboids.envs.scripted import SCRIPTED, parse_spec
 from arboids.policies.kinds import SIDES
 from arboids.policies.snapshot import CHECKPOINTS_DIR, read_meta, resolve_snapshot, save_snapshot
 
+from ..library_logs import route_library_logs
 from ..ray_connect import connect_ray
+from ..stats import rate_text
 from .algorithm import LeagueSAC, build_algorithm
 from .config import TrainConfig, load_config
 from .evaluation import evaluate
@@ -156,8 +158,10 @@ class MetricsLog:
         self.writer.close()
 
 
-def train(config_path: Path, out_dir: Path | None = None) -> Path:
-    """Train the configured defender against its opponent pool; returns the run directory."""
+def train(config_path: Path, out_dir: Path | None = None, verbose: bool = False) -> Path:
+    """Train the configured defender against its opponent pool; returns the run directory.
+    Ray's and RLlib's log lines go to the run directory's libraries.log, and with `verbose` to
+    the terminal too."""
     cfg = load_config(config_path)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     # Absolute: RLlib's save_to_path / restore_from_path reject relative paths (pyarrow URIs).
@@ -166,6 +170,8 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
     (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
     torch.manual_seed(cfg.seed)
     connect_ray(log_to_driver=False)
+    log = route_library_logs(run_dir, verbose)
+    tqdm.write(f"Ray's and RLlib's log: {log}" + ("" if verbose else " (--verbose prints it too)"))
 
     algo = build_trainer(cfg)
     resume = latest_checkpoint(run_dir)
@@ -191,7 +197,7 @@ def train(config_path: Path, out_dir: Path | None = None) -> Path:
             log.write({"env_steps": algo.env_steps, "updates": algo.updates,
                        "wall_s": round(time.monotonic() - start, 1), "agility_low": low,
                        "agility_high": high, **result, **losses})
-            bar.set_postfix(success=f"{result['success_rate']:.2f}")
+            bar.set_postfix(success=rate_text(result["success_rate"]))
             if result["success_rate"] > best_success(run_dir):  # checkpoints keep only the latest
                 save_best(algo, cfg, run_dir, result["success_rate"])
             next_eval += eval_every

@@ -1,25 +1,17 @@
-"""Shared by the routes: settings, the bearer token scheme, the league asked for, and how a
-refusal of the service layer is answered."""
+"""Shared by the routes: the bearer token scheme, the league asked for, and the error answers
+the OpenAPI document lists (the settings and a refusal's answer: `league.web`)."""
 
 from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import Depends, Query, Request, Security, status
+from fastapi import Depends, Query, Security
 from fastapi.security import HTTPBearer
 
 from ..config import NAME_PATTERN
-from ..errors import Conflict, LeagueError, NotFound, Unavailable, redact
 from ..services import leagues
+from ..web import SettingsDep
 from .schemas import error_responses
-from .settings import Settings
-
-
-def get_settings(request: Request) -> Settings:
-    return request.app.state.settings
-
-
-SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 # Declares the bearer scheme on a route (OpenAPI). It checks nothing itself: `guard.BodyGuard`
 # checks the token of every request with a body, before the body is read.
@@ -39,15 +31,3 @@ LeagueDep = Annotated[leagues.LeagueHandle, Depends(get_league)]
 # What the OpenAPI document lists: a route on one league (LeagueDep), and a POST (TokenRequired).
 LEAGUE_ERRORS = error_responses(400, 404, 409, 422, 503)
 POST_ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422, 503)
-
-_STATUS = ((NotFound, status.HTTP_404_NOT_FOUND),
-           (Conflict, status.HTTP_409_CONFLICT),
-           (Unavailable, status.HTTP_503_SERVICE_UNAVAILABLE),
-           (LeagueError, status.HTTP_400_BAD_REQUEST))
-
-
-def public_error(error: LeagueError, settings: Settings) -> tuple[int, str]:
-    """The HTTP status of a refusal and its message as any client may read it."""
-    code = next(code for kind, code in _STATUS if isinstance(error, kind))
-    # Messages name leagues, not folders; should one slip through, the server's root is hidden.
-    return code, redact(str(error)).replace(str(settings.root.resolve()), "<root>")

@@ -21,7 +21,7 @@ from starlette.datastructures import Headers
 from starlette.routing import BaseRoute, Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from .settings import Settings
+from ..web import Settings
 
 MAX_BODY_BYTES = 1 << 20  # a league config is a few KiB
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})

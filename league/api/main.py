@@ -12,11 +12,10 @@ from fastapi.responses import JSONResponse
 from .. import dashboard
 from ..errors import LeagueError, field_errors, summary
 from ..services import leagues
-from .deps import public_error
+from ..web import Settings, public_error, settings_from_env
 from .guard import BodyGuard
 from .headers import SecurityHeaders
 from .routes import ensembles, episodes, evaluations, jobs, matrix, pool, ratings
-from .settings import Settings, settings_from_env
 
 
 def create_app(settings: Settings) -> FastAPI:

@@ -22,8 +22,10 @@ from fastapi.templating import Jinja2Templates
 from jinja2 import Environment, FileSystemLoader
 
 from .. import curves
-from ..api.deps import SettingsDep, public_error
-from ..api.schemas import (
+from ..config import NAME_PATTERN
+from ..errors import LeagueError, field_errors, summary
+from ..services import ensembles, episodes, evaluations, jobs, leagues, matrix, pool, ratings
+from ..services.views import (
     EnsemblePublic,
     MemberPublic,
     ensemble_public,
@@ -32,10 +34,7 @@ from ..api.schemas import (
     matrix_public,
     ratings_public,
 )
-from ..api.settings import Settings
-from ..config import NAME_PATTERN
-from ..errors import LeagueError, field_errors, summary
-from ..services import ensembles, episodes, evaluations, jobs, leagues, matrix, pool, ratings
+from ..web import Settings, SettingsDep, public_error
 from . import charts
 
 HERE = Path(__file__).parent
@@ -192,6 +191,7 @@ def _episode_url(league: str, defender: str, attacker: str, seed: int = 0, **opt
     # Names from the database reach a URL quoted: one edited by hand may hold any character.
     return (f"/ui/{league}/episode/{quote(defender, safe='')}/{quote(attacker, safe='')}?"
             + urlencode({"seed": seed, **options}))
+
 
 def _ensembles(handle: leagues.LeagueHandle,
                settings: Settings) -> tuple[list[EnsemblePublic], list[tuple[str, str]]]:

@@ -15,10 +15,11 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from arboids.envs.rollout import wilson_interval
+from arboids.stats import wilson_interval
+from arboids.training.sampling import mixing_weights
 
-from ..config import NAME_PATTERN
 from .cells import read_counts
+from .limits import NAME_PATTERN
 
 Z95 = 1.959964
 
@@ -45,14 +46,12 @@ class Ensemble:
                              f"{len(weights)} weights")
         if len(set(members)) != len(members):
             raise ValueError(f"ensemble {self.name!r} repeats a member: {list(members)}")
-        bad = [w for w in weights if not (math.isfinite(w) and w >= 0)]
-        if bad:
-            raise ValueError(f"ensemble {self.name!r}: weights must be finite and >= 0, got {bad}")
-        total = sum(weights)
-        if total <= 0:
-            raise ValueError(f"ensemble {self.name!r}: weights must not all be zero")
+        try:
+            mixture = mixing_weights(dict(zip(members, weights)))
+        except ValueError as error:
+            raise ValueError(f"ensemble {self.name!r}: {error}") from None
         object.__setattr__(self, "members", members)
-        object.__setattr__(self, "weights", tuple(w / total for w in weights))
+        object.__setattr__(self, "weights", tuple(mixture.values()))
 
     @classmethod
     def from_weights(cls, name: str, weights: Mapping[str, float]) -> Ensemble:

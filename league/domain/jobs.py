@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
-from ..config import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN
+from .limits import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN
 
 ACTIVE = ("queued", "running")  # its worker is expected to write the row again
 FINAL = ("succeeded", "failed", "cancelled")  # nothing writes the row any more

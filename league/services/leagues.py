@@ -1,4 +1,5 @@
-"""Leagues: create, open and list them; their database sessions; their phase rows."""
+"""Leagues: create, open and list them; their phase rows. An opened league's handle and its
+database sessions are `handle`'s."""
 
 from __future__ import annotations
 
@@ -6,15 +7,11 @@ import os
 import re
 import shutil
 import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-from alembic.util.exc import CommandError
 from sqlalchemy import make_url
-from sqlalchemy.exc import DBAPIError, IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
 from arboids.config_files import ConfigError, read_config_mapping
@@ -25,73 +22,10 @@ from ..errors import Conflict, InvalidLeague, LeagueError, NotFound, Unavailable
 from ..lock import league_lock
 from ..storage import open_database, repository
 from ..storage.files import atomic_write_text
-from ..storage.models import Phase, PoolMember
+from ..storage.models import Phase
+from .handle import SCRIPTED_MEMBERS, LeagueHandle, LeagueSessions, check_name, phase_row, readable
 
 DATABASE_ENV = "ARBOIDS_DATABASE_URL"  # default database for new leagues (e.g. docker compose)
-SCRIPTED_MEMBERS = (("boids", "defender", "boids"), ("apf", "attacker", "apf"))
-
-
-@contextmanager
-def _readable(name: str, *also: type[Exception]) -> Iterator[None]:
-    """A database that is down, is not a league's, or lost its tables, as `Unavailable` naming
-    league `name`: one unreadable league is refused on its own and never fails the others."""
-    try:
-        yield
-    except IntegrityError:
-        raise  # a rule the rows enforce: the code that writes them handles it
-    except (DBAPIError, CommandError, *also) as error:
-        cause = error.orig if isinstance(error, DBAPIError) else error
-        # The driver's own words, never SQLAlchemy's, which quote the statement.
-        reason = cause.strerror if isinstance(cause, OSError) else describe(cause)
-        raise Unavailable(f"league {name!r}: its database cannot be read ({reason})") from error
-
-
-class LeagueSessions:
-    """A league's database sessions, used as a `sessionmaker` is (`sessions()`,
-    `sessions.begin()`), whose database failures are `Unavailable`."""
-
-    def __init__(self, name: str, factory: sessionmaker[Session]):
-        self._name = name
-        self._factory = factory
-
-    @contextmanager
-    def __call__(self) -> Iterator[Session]:
-        with _readable(self._name), self._factory() as session:
-            yield session
-
-    @contextmanager
-    def begin(self) -> Iterator[Session]:
-        with _readable(self._name), self._factory.begin() as session:
-            yield session
-
-
-@dataclass(frozen=True)
-class LeagueHandle:
-    """An opened league: its config, its database sessions and its row id."""
-
-    config: LeagueConfig
-    sessions: LeagueSessions
-    league_id: int
-
-    @property
-    def name(self) -> str:
-        return self.config.name
-
-    @property
-    def directory(self) -> Path:
-        return self.config.directory
-
-    def path_of(self, member: PoolMember) -> Path | None:
-        return None if member.path is None else self.directory / member.path
-
-
-def check_name(name: str, what: str = "name") -> str:
-    """Names become directory names: refuse anything that could leave the league directory."""
-    if not isinstance(name, str) or not re.fullmatch(NAME_PATTERN, name):
-        raise LeagueError(f"invalid {what} {name!r}: use lower-case letters, digits, '_' and '-', "
-                          f"starting with a letter or digit, at most 64 characters")
-    return name
-
 
 _open_databases: dict[str, sessionmaker[Session]] = {}
 _opening: dict[str, threading.Lock] = {}  # one per URL: a slow database holds up only its own
@@ -112,7 +46,7 @@ def _sessions(name: str, url: str, *, create: bool) -> LeagueSessions:
                 raise Unavailable(f"league {name!r}: its database cannot be read (its SQLite "
                                   f"file does not exist)")
             # OSError too: SQLite's migration lock file may be refused beside the database.
-            with _readable(name, OSError):
+            with readable(name, OSError):
                 sessions = open_database(url)
             with _open_lock:
                 _open_databases[url] = sessions
@@ -303,13 +237,6 @@ def status(league: LeagueHandle) -> LeagueStatus:
 
 
 # --- phase rows (driven by the phase runner) -------------------------------------------------
-
-
-def phase_row(session: Session, league: LeagueHandle, index: int) -> Phase:
-    for row in repository.list_phases(session=session, league_id=league.league_id):
-        if row.index == index:
-            return row
-    raise NotFound(f"league {league.name!r} has no phase {index}")
 
 
 def next_phase(league: LeagueHandle) -> Phase | None:

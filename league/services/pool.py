@@ -11,7 +11,7 @@ from ..errors import Conflict, LeagueError, NotFound
 from ..storage import repository
 from ..storage.files import atomic_directory, copy_regular_file, is_staging
 from ..storage.models import PoolMember
-from .leagues import LeagueHandle, check_name, phase_row
+from .handle import LeagueHandle, check_name, phase_row
 
 SNAPSHOTS_DIR = "snapshots"
 SNAPSHOT_FILES = ("module.pt", "meta.json")  # what an imported snapshot may bring along
@@ -101,8 +101,8 @@ def import_snapshot(league: LeagueHandle, source: Path, *, name: str,
     if not source.is_dir():
         raise LeagueError(f"{source} is not a snapshot directory")
 
-    from arboids.policies.kinds import SIDES
     from arboids.policies.controllers import controller_for
+    from arboids.policies.kinds import SIDES
     from arboids.policies.snapshot import read_meta
 
     try:

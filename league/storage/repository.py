@@ -11,10 +11,11 @@ from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from arboids.envs.rollout import OutcomeCounts
 from sqlalchemy import delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
+
+from arboids.stats import OutcomeCounts
 
 from ..domain.jobs import FINAL
 from ..errors import Conflict

@@ -5,7 +5,7 @@ from __future__ import annotations
 import stat
 
 import pytest
-from arboids.league.api.settings import TOKEN_ENV, TOKEN_FILE, Settings, settings_from_env
+from arboids.league.web import TOKEN_ENV, TOKEN_FILE, Settings, settings_from_env
 from pydantic import ValidationError
 
 

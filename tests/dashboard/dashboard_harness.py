@@ -19,11 +19,12 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import uvicorn
-from arboids.envs.rollout import OutcomeCounts
 from arboids.league import curves
 from arboids.league.config import LeagueConfig
 from arboids.league.services import ensembles, leagues, ratings
 from arboids.league.storage import repository
+
+from arboids.stats import OutcomeCounts
 
 TOKEN = "dashboard-token-0123456789"
 # Debian's packages; never a downloaded browser build.

@@ -5,11 +5,12 @@ import json
 import numpy as np
 import pytest
 from arboids.envs import EnvConfig
-from arboids.envs.rollout import OutcomeCounts, play, wilson_interval
+from arboids.envs.rollout import count_outcomes, play
 from arboids.envs.scripted import ScriptedController
 from typer.testing import CliRunner
 
 from arboids.cli import app
+from arboids.stats import wilson_interval
 
 BOIDS, APF = ScriptedController("boids"), ScriptedController("apf")
 
@@ -30,8 +31,8 @@ def test_play_is_reproducible_and_batch_size_only_reorders_draws():
 
 
 def test_boids_success_falls_with_attacker_agility():
-    slow = OutcomeCounts.from_outcomes(play(EnvConfig(agility=1.5), BOIDS, APF, 400, 0))
-    fast = OutcomeCounts.from_outcomes(play(EnvConfig(agility=3.0), BOIDS, APF, 400, 0))
+    slow = count_outcomes(play(EnvConfig(agility=1.5), BOIDS, APF, 400, 0))
+    fast = count_outcomes(play(EnvConfig(agility=3.0), BOIDS, APF, 400, 0))
     assert slow.success_rate > fast.success_rate + 0.3
     assert fast.ci95()[1] < slow.ci95()[0]
 

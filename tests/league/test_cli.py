@@ -104,8 +104,8 @@ def test_a_snapshot_with_a_link_is_not_imported(root, tmp_path, linked):
 
 
 def test_the_nash_view_prints_the_equilibrium_mix_apart_from_each_members_score(capsys):
-    from arboids.league.api.schemas import NashPublic, RatingsPublic
     from arboids.league.cli import _print_ratings
+    from arboids.league.services.views import NashPublic, RatingsPublic
 
     nash = NashPublic(value=0.97, defender_mixture={"d-final": 0.6, "boids": 0.0, "d-init": 0.4},
                       attacker_mixture={"apf": 0.97, "a-1": 0.03},

@@ -1,13 +1,14 @@
 """Ensembles, the ensemble report and the overfitting report on constructed counts."""
 
 import pytest
-from arboids.envs.rollout import OutcomeCounts, wilson_interval
 from arboids.league.domain.ensembles import (
     Ensemble,
     ensemble_report,
     overfitting_report,
     pool_mixture,
 )
+
+from arboids.stats import OutcomeCounts, wilson_interval
 
 
 def counts(successes: int, episodes: int = 100) -> OutcomeCounts:

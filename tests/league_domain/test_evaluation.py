@@ -2,7 +2,7 @@
 
 import pytest
 from arboids.envs.config import EnvConfig
-from arboids.envs.rollout import OutcomeCounts, play
+from arboids.envs.rollout import count_outcomes, play
 from arboids.league.domain.ratings import leaderboards
 from arboids.league.evaluation import (
     CellSpec,
@@ -31,7 +31,7 @@ def test_cells_are_reproducible_and_independent_of_their_neighbours(ray_local):
     local = play(CFG, BOIDS[0].controller("defender"), APF[0].controller("attacker"), 20,
                  cell_seed(5, "boids-a", "apf"))
     assert first[0].cell_seed == cell_seed(5, "boids-a", "apf")
-    assert first[0].counts == OutcomeCounts.from_outcomes(local)
+    assert first[0].counts == count_outcomes(local)
     other_seed = evaluate_cells(cells, episodes=20, seed=6, env_cfg=CFG)
     assert [r.counts for r in other_seed] != [r.counts for r in first]
 
@@ -83,7 +83,7 @@ def test_a_zoo_member_plays_a_cell_with_its_parameters(ray_local):
     assert [r.counts.episodes for r in results] == [30, 30]
     local = play(CFG, BOIDS[0].controller("defender"), fixed.controller("attacker"), 30,
                  cell_seed(2, "boids-a", "weave-fixed"))
-    assert results[0].counts == OutcomeCounts.from_outcomes(local)
+    assert results[0].counts == count_outcomes(local)
 
 
 def test_evaluate_cells_rejects_bad_arguments():

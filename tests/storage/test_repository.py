@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import pytest
-from arboids.envs.rollout import OutcomeCounts
 from arboids.league.storage import open_database, repository
 from sqlalchemy.exc import IntegrityError
+
+from arboids.stats import OutcomeCounts
 
 
 @pytest.fixture

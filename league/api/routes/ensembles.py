@@ -1,8 +1,9 @@
 from fastapi import APIRouter, status
 
 from ...services import ensembles, leagues
+from ...services.views import EnsemblePublic, ensemble_public
 from ..deps import LEAGUE_ERRORS, POST_ERRORS, LeagueDep, SettingsDep, TokenRequired
-from ..schemas import EnsembleCreate, EnsemblePublic, ensemble_public
+from ..schemas import EnsembleCreate
 
 router = APIRouter(tags=["ensembles"])
 

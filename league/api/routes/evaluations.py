@@ -1,8 +1,9 @@
 from fastapi import APIRouter, status
 
 from ...services import jobs, leagues
+from ...services.views import JobPublic, job_public
 from ..deps import POST_ERRORS, SettingsDep, TokenRequired
-from ..schemas import EvaluationCreate, JobPublic, job_params, job_public
+from ..schemas import EvaluationCreate, job_params
 
 router = APIRouter(tags=["evaluations"])
 

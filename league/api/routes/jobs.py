@@ -4,8 +4,9 @@ from fastapi import APIRouter, Path, status
 
 from ...domain.jobs import RunPhases
 from ...services import jobs, leagues
+from ...services.views import JobPublic, job_public
 from ..deps import LEAGUE_ERRORS, POST_ERRORS, LeagueDep, SettingsDep, TokenRequired
-from ..schemas import JobCreate, JobPublic, StartJob, error_responses, job_params, job_public
+from ..schemas import JobCreate, StartJob, error_responses, job_params
 
 router = APIRouter(tags=["jobs"])
 

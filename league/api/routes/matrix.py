@@ -1,8 +1,8 @@
 from fastapi import APIRouter
 
 from ...services import matrix
+from ...services.views import MatrixPublic, matrix_public
 from ..deps import LEAGUE_ERRORS, LeagueDep
-from ..schemas import MatrixPublic, matrix_public
 
 router = APIRouter(tags=["matrix"])
 

@@ -4,8 +4,9 @@ from fastapi import APIRouter, Path
 
 from ...config import NAME_PATTERN
 from ...services import leagues, pool
+from ...services.views import LeaguePublic, MemberPublic, league_public
 from ..deps import LEAGUE_ERRORS, LeagueDep, SettingsDep
-from ..schemas import LeaguePublic, MemberPublic, error_responses, league_public
+from ..schemas import error_responses
 
 router = APIRouter(tags=["pool"])
 

@@ -1,8 +1,8 @@
 from fastapi import APIRouter
 
 from ...services import ratings
+from ...services.views import RatingsPublic, ratings_public
 from ..deps import LEAGUE_ERRORS, LeagueDep
-from ..schemas import RatingsPublic, ratings_public
 
 router = APIRouter(tags=["ratings"])
 

@@ -12,12 +12,12 @@ training episodes (`arboids.training.runner.BatchedEnvRunner`).
 from __future__ import annotations
 
 import numpy as np
+
 from arboids.envs.rollout import act, episode_params
 from arboids.envs.scripted import MAX_PARAMS
 from arboids.policies.controllers import Member
 
-from .domain.ensembles import Ensemble
-from .domain.sampling import OpponentSampler, WinRateTracker
+from .sampling import OpponentSampler, WinRateTracker
 
 
 class FrozenOpponents:
@@ -33,11 +33,10 @@ class FrozenOpponents:
         self.tracker = WinRateTracker(window=window)
         self.restore_history(win_history or {})
         if mode == "ensemble":
-            mix = Ensemble.from_weights("training", ensemble or {})
-            unknown = sorted(set(mix.members) - set(self.members))
+            unknown = sorted(set(ensemble or {}) - set(self.members))
             if unknown:
                 raise ValueError(f"ensemble members {unknown} are not in the opponent pool")
-            self.sampler = OpponentSampler("ensemble", ensemble=mix)
+            self.sampler = OpponentSampler("ensemble", mixture=ensemble)
         else:
             self.sampler = OpponentSampler(mode, list(self.members), tracker=self.tracker,
                                            weighting=weighting, k=k)

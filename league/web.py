@@ -1,4 +1,6 @@
-"""Server settings: where the leagues live and the bearer token for state-changing requests.
+"""What the HTTP API and the dashboard both serve with: the server's settings (where the leagues
+live, the bearer token for state-changing requests), how a request reaches them, and the status
+and public message of a refusal.
 
 The token comes from `ARBOIDS_API_TOKEN`, or else from `<root>/.api-token`, which is generated
 (random, mode 0600) the first time the server starts without one.
@@ -9,8 +11,12 @@ from __future__ import annotations
 import os
 import secrets
 from pathlib import Path
+from typing import Annotated
 
+from fastapi import Depends, Request, status
 from pydantic import BaseModel, ConfigDict, Field, SecretStr
+
+from .errors import Conflict, LeagueError, NotFound, Unavailable, redact
 
 TOKEN_ENV = "ARBOIDS_API_TOKEN"
 ROOT_ENV = "ARBOIDS_LEAGUE_ROOT"
@@ -48,3 +54,22 @@ def settings_from_env(root: Path | None = None) -> tuple[Settings, Path | None]:
     root = Path(root or os.environ.get(ROOT_ENV, "leagues"))
     token, created = load_token(root)
     return Settings(root=root, token=token), created
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+_STATUS = ((NotFound, status.HTTP_404_NOT_FOUND),
+           (Conflict, status.HTTP_409_CONFLICT),
+           (Unavailable, status.HTTP_503_SERVICE_UNAVAILABLE),
+           (LeagueError, status.HTTP_400_BAD_REQUEST))
+
+
+def public_error(error: LeagueError, settings: Settings) -> tuple[int, str]:
+    """The HTTP status of a refusal and its message as any client may read it."""
+    code = next(code for kind, code in _STATUS if isinstance(error, kind))
+    # Messages name leagues, not folders; should one slip through, the server's root is hidden.
+    return code, redact(str(error)).replace(str(settings.root.resolve()), "<root>")

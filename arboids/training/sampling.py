@@ -1,4 +1,4 @@
-"""Per-episode choice of the frozen opponent: latest, uniform, PFSP, or a named ensemble.
+"""Per-episode choice of the frozen opponent: latest, uniform, PFSP, or a mixture of the pool.
 
 RLlib's `policy_mapping_fn` calls `OpponentSampler.sample(episode.id_)` for every agent of an
 episode; because the pick depends only on the seed (and the sampler's state), all agents of one
@@ -11,19 +11,31 @@ f_var(p) = p (1 - p)  (play the opponents you are level with).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Literal, overload
 
 import numpy as np
 
-from .ensembles import Ensemble
-from .seeds import derive_seed
+from arboids.seeds import derive_seed
 
 Weighting = Literal["hard", "var"]
 Mode = Literal["latest", "uniform", "pfsp", "ensemble"]
 MODES: tuple[str, ...] = ("latest", "uniform", "pfsp", "ensemble")
 WEIGHTINGS: tuple[str, ...] = ("hard", "var")
+
+
+def mixing_weights(weights: Mapping[str, float]) -> dict[str, float]:
+    """`weights` normalised to sum to 1, in the same order; ValueError unless every weight is
+    finite and >= 0 and one is above 0."""
+    bad = [w for w in weights.values() if not (math.isfinite(w) and w >= 0)]
+    if bad:
+        raise ValueError(f"weights must be finite and >= 0, got {bad}")
+    total = sum(weights.values())
+    if total <= 0:
+        raise ValueError("weights must not all be zero")
+    return {member: w / total for member, w in weights.items()}
 
 
 @overload
@@ -109,12 +121,12 @@ class OpponentSampler:
     """Chooses the frozen opponent of each training episode.
 
     Modes: "latest" (the newest pool member), "uniform" (over the pool), "pfsp" (PFSP weights
-    from `tracker`), "ensemble" (the mixing weights of `ensemble`; its members are the pool).
+    from `tracker`), "ensemble" (the weights of `mixture`, normalised; its members are the pool).
     """
 
     def __init__(self, mode: Mode, pool: Iterable[str] = (), *,
                  tracker: WinRateTracker | None = None, weighting: Weighting = "hard",
-                 k: float = 2.0, ensemble: Ensemble | None = None) -> None:
+                 k: float = 2.0, mixture: Mapping[str, float] | None = None) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if weighting not in WEIGHTINGS:
@@ -123,17 +135,17 @@ class OpponentSampler:
         self.weighting = weighting
         self.k = k
         self.tracker = tracker if tracker is not None else WinRateTracker()
-        self.ensemble = ensemble
+        self.mixture = None if mixture is None else mixing_weights(mixture)
         self._pool: list[str] = []
         if mode == "ensemble":
-            if ensemble is None:
-                raise ValueError("mode 'ensemble' needs an ensemble")
+            if mixture is None:
+                raise ValueError("mode 'ensemble' needs a mixture")
             if list(pool):
-                raise ValueError("mode 'ensemble' takes its pool from the ensemble; pass no pool")
-            self._pool = list(ensemble.members)
+                raise ValueError("mode 'ensemble' takes its pool from the mixture; pass no pool")
+            self._pool = list(self.mixture)
         else:
-            if ensemble is not None:
-                raise ValueError(f"an ensemble is only used by mode 'ensemble', not {mode!r}")
+            if mixture is not None:
+                raise ValueError(f"a mixture is only used by mode 'ensemble', not {mode!r}")
             for member_id in pool:
                 self.add(member_id)
 
@@ -145,7 +157,7 @@ class OpponentSampler:
     def add(self, member_id: str) -> None:
         """Add a new frozen snapshot; it becomes the latest."""
         if self.mode == "ensemble":
-            raise ValueError("an ensemble's members are fixed; build a new Ensemble instead")
+            raise ValueError("an ensemble's members are fixed; build a new sampler instead")
         if not isinstance(member_id, str) or not member_id:
             raise ValueError(f"member ids are non-empty strings, got {member_id!r}")
         if member_id in self._pool:
@@ -162,7 +174,7 @@ class OpponentSampler:
             return {m: 1.0 / len(self._pool) for m in self._pool}
         if self.mode == "pfsp":
             return pfsp_weights(self.tracker.win_rates(self._pool), self.weighting, self.k)
-        return self.ensemble.mixture()
+        return dict(self.mixture)
 
     def sample(self, seed: int | str | np.random.Generator) -> str:
         """One opponent id; the same seed (e.g. an episode id) and state give the same pick."""

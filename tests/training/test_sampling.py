@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from arboids.league.domain.ensembles import Ensemble
-from arboids.league.domain.sampling import OpponentSampler, WinRateTracker, pfsp_weights
+
+from arboids.training.sampling import OpponentSampler, WinRateTracker, pfsp_weights
 
 
 def test_pfsp_weightings_match_their_definitions():
@@ -110,8 +110,7 @@ def test_uniform_mode_frequencies():
 
 
 def test_ensemble_mode_uses_the_mixing_weights():
-    ensemble = Ensemble.from_weights("mix", {"apf": 3.0, "att-1": 1.0, "att-2": 0.0})
-    sampler = OpponentSampler("ensemble", ensemble=ensemble)
+    sampler = OpponentSampler("ensemble", mixture={"apf": 3.0, "att-1": 1.0, "att-2": 0.0})
     assert sampler.probabilities() == pytest.approx({"apf": 0.75, "att-1": 0.25, "att-2": 0.0})
     picks = [sampler.sample(i) for i in range(2000)]
     assert "att-2" not in picks and abs(picks.count("apf") / 2000 - 0.75) < 0.03
@@ -121,9 +120,11 @@ def test_ensemble_mode_uses_the_mixing_weights():
 
 @pytest.mark.parametrize("args, kwargs, match", [
     (("best",), {}, "'best'"),
-    (("ensemble",), {}, "needs an ensemble"),
-    (("ensemble", ["a"]), {"ensemble": Ensemble("e", ("a",), (1.0,))}, "no pool"),
-    (("uniform", ["a"]), {"ensemble": Ensemble("e", ("a",), (1.0,))}, "only used"),
+    (("ensemble",), {}, "needs a mixture"),
+    (("ensemble", ["a"]), {"mixture": {"a": 1.0}}, "no pool"),
+    (("uniform", ["a"]), {"mixture": {"a": 1.0}}, "only used"),
+    (("ensemble",), {"mixture": {"a": 0.0}}, "not all be zero"),
+    (("ensemble",), {"mixture": {"a": 1.0, "b": float("nan")}}, "finite"),
     (("pfsp", ["a"]), {"weighting": "soft"}, "'soft'"),
     (("uniform", [""]), {}, "''"),
 ])
