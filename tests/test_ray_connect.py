@@ -4,6 +4,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 SCRIPT = r"""
 import os
 from pathlib import Path
@@ -29,6 +31,7 @@ finally:
 """
 
 
+@pytest.mark.slow  # starts a process
 def test_a_dead_clusters_record_is_not_joined():
     environment = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
     done = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,

@@ -34,6 +34,7 @@ def _episodes(league) -> int:
     return sum(cell.episodes for cell in matrix.matrix(league).cells.values())
 
 
+@pytest.mark.slow  # starts a process
 def test_a_running_job_is_cancelled_cleanly(client, auth, league):
     job = client.post("/jobs", json={"kind": "matrix", "episodes": ENDLESS}, headers=auth).json()
     running = _wait(client, job["id"], lambda j: j["status"] == "running" and j["progress"] > 0)
@@ -55,6 +56,7 @@ def test_a_running_job_is_cancelled_cleanly(client, auth, league):
     assert (again.status_code, again.json()["status"]) == (200, "cancelled")
 
 
+@pytest.mark.slow  # starts a process
 def test_a_worker_killed_with_sigkill_shows_failed_and_resume_continues(client, auth, league):
     with league.sessions.begin() as session:  # the phase is done: a resume goes to the matrix
         [phase] = repository.list_phases(session=session, league_id=league.league_id)
@@ -75,6 +77,7 @@ def test_a_worker_killed_with_sigkill_shows_failed_and_resume_continues(client, 
     assert "100%" in done["log_tail"] and str(league.config.root) not in done["log_tail"]
 
 
+@pytest.mark.slow  # starts a process
 def test_the_cli_and_the_api_queue_the_same_job_row(client, auth, league, root, idle_jobs):
     api = client.post("/jobs", json={"kind": "exploit", "defender": "boids", "steps": 50},
                       headers=auth).json()
@@ -115,6 +118,7 @@ def test_cancelling_is_refused_clearly(client, auth, league):
                          headers={"Authorization": "Bearer wrong"}).status_code == 403
 
 
+@pytest.mark.slow  # starts a process
 def test_the_cli_lists_and_cancels_jobs(league, root, idle_jobs):
     job = jobs.submit_job(league, FillMatrix(episodes=8))
     listed = CliRunner().invoke(app, ["jobs", "--root", str(root)])

@@ -88,6 +88,7 @@ def test_evaluating_an_unknown_member_is_a_404_before_any_job(client, auth, leag
     assert jobs.list_jobs(league) == []
 
 
+@pytest.mark.slow  # starts a process
 def test_a_killed_job_is_reported_failed(client, auth, league):
     job = client.post("/jobs", json={"kind": "matrix"}, headers=auth).json()
     assert job["status"] == "queued" and job["league"] == "alpha"
@@ -105,6 +106,7 @@ def test_unknown_job_ids_are_404(client):
     assert client.get("/jobs/..%2F..%2Fetc").status_code == 404
 
 
+@pytest.mark.slow  # starts a process
 def test_an_evaluation_job_fills_the_matrix_and_the_ratings(client, auth):
     response = client.post("/evaluations", json={"member": "boids"}, headers=auth)
     assert response.status_code == 202
@@ -125,6 +127,7 @@ def test_an_evaluation_job_fills_the_matrix_and_the_ratings(client, auth):
     assert ratings["nash"]["value"] == pytest.approx(cell["success_rate"])
 
 
+@pytest.mark.slow  # starts a process
 def test_start_creates_the_league_and_launches_its_job(client, auth, root):
     response = client.post("/jobs", json={"kind": "start", "config": QUICK_CONFIG}, headers=auth)
     assert response.status_code == 202, response.json()
@@ -161,6 +164,7 @@ START_IN_A_FRESH_SERVER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # starts a process
 def test_starting_a_league_leaves_the_training_stack_to_its_worker(tmp_path):
     output = subprocess.run([sys.executable, "-c", START_IN_A_FRESH_SERVER, str(tmp_path),
                              json.dumps(QUICK_CONFIG)], capture_output=True, text=True, timeout=120)

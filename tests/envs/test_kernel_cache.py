@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 
 # attacker_observations calls kernels of another module (controllers): a cache entry written
@@ -25,6 +27,7 @@ def _play(package: str, cwd: Path, cache: Path) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow  # starts a process
 def test_importing_envs_from_the_repository_root_does_not_break_the_installed_package(tmp_path):
     cache = tmp_path / "numba-cache"
     first = _play("envs", REPO, cache)  # `import envs...` from the repository root

@@ -52,6 +52,7 @@ def _output(process: subprocess.Popen) -> str:
     return output
 
 
+@pytest.mark.slow  # starts a process
 def test_of_two_concurrent_writer_processes_exactly_one_proceeds(tmp_path):
     go = tmp_path / "go"
     writers = [_writer(tmp_path, go, hold_s=3.0) for _ in range(2)]
@@ -86,6 +87,7 @@ def test_two_threads_of_one_process_are_two_writers(tmp_path):
         thread.join()
 
 
+@pytest.mark.slow  # starts a process
 def test_a_killed_holder_does_not_block_the_next_writer(tmp_path):
     holder = _writer(tmp_path, tmp_path / "go", hold_s=60.0)
     (tmp_path / "go").touch()
@@ -100,6 +102,7 @@ def test_a_killed_holder_does_not_block_the_next_writer(tmp_path):
     assert (tmp_path / LOCK_FILE).read_text() == ""  # emptied on release
 
 
+@pytest.mark.slow  # starts a process
 def test_a_record_naming_a_dead_pid_of_this_host_is_stale(tmp_path):
     gone = subprocess.Popen([sys.executable, "-c", "pass"])
     gone.wait()
@@ -116,6 +119,7 @@ def test_a_record_of_another_host_is_never_taken_over(tmp_path):
     assert "4242" not in str(refused.value) and "some-other-host" not in str(refused.value)
 
 
+@pytest.mark.slow  # starts a process
 def test_a_lock_handed_to_a_job_is_taken_by_that_job_only(tmp_path):
     go = tmp_path / "go"
     go.touch()
@@ -132,6 +136,7 @@ def test_a_lock_handed_to_a_job_is_taken_by_that_job_only(tmp_path):
         pass
 
 
+@pytest.mark.slow  # starts a process
 def test_a_lock_handed_to_a_process_is_taken_over_by_its_job(tmp_path):
     go = tmp_path / "go"
     worker = _writer(tmp_path, go, hold_s=1.0, job="job-a")
@@ -166,6 +171,7 @@ def root(tmp_path):
     leagues.close_databases()
 
 
+@pytest.mark.slow  # starts a process
 @pytest.mark.parametrize("command", [
     ["resume"],
     ["matrix", "--fill"],
@@ -188,6 +194,7 @@ def test_a_second_writer_command_exits_busy_with_the_holder_named(root, command)
     assert "Traceback" not in result.output
 
 
+@pytest.mark.slow  # starts a process
 def test_a_league_is_not_created_while_another_process_writes_it(root):
     holder = _writer(root / "alpha", root / "go", hold_s=60.0)
     (root / "go").touch()
@@ -201,6 +208,7 @@ def test_a_league_is_not_created_while_another_process_writes_it(root):
     leagues.create_league(leagues.open_league(root, "alpha").config)  # free once it is gone
 
 
+@pytest.mark.slow  # starts a process
 def test_a_killed_holder_not_yet_reaped_does_not_block(tmp_path):
     holder = _writer(tmp_path, tmp_path / "go", hold_s=60.0)
     (tmp_path / "go").touch()

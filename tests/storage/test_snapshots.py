@@ -76,6 +76,7 @@ def test_names_that_could_leave_the_league_directory_are_refused(league):
                                   write=_write_weights)
 
 
+@pytest.mark.slow  # starts a process
 def test_a_process_killed_between_files_and_row_leaves_nothing_visible(league, database_url):
     # The child dies (os._exit: no cleanup, like SIGKILL) after the files are in place but
     # before the row is committed.
