@@ -1,4 +1,4 @@
-# A league that fits in well under 2 hours on the 2-core box (docs/results.md, "league-day"):
+# A league that fits in well under 2 hours on the 2-core box (docs/results.md, "The day league"):
 # the paper's five alternating phases (defender first), warm-started from a trained quick.yaml
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
@@ -46,7 +46,7 @@ zoo:
   - {kind: juke}
 # Evaluation only: each strategy with fixed parameters outside its default ranges, so that no
 # learner has met them; the two feints and the wide orbit are the ones Boids loses most to
-# (docs/results.md). Every defender snapshot plays them on the evaluation seeds.
+# (docs/robustness.md). Every defender snapshot plays them on the evaluation seeds.
 gauntlet:
   - {name: g-feint-near, kind: feint, params: {offset: 12.0, commit: 40.0, side: 1.0}}
   - {name: g-feint-wide, kind: feint, params: {offset: 40.0, commit: 40.0, side: -1.0}}

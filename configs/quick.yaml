@@ -14,10 +14,10 @@
 #   longer changes what is executed. The floor costs nothing, since a_DRL = a_Boids is still
 #   possible.
 # - The critics normalise their two FC(H) layers (critic_layer_norm, not the paper's). Over 3
-#   seeds (docs/results.md, issue 12) this turned the recipe's mid-run collapse into a steady
-#   climb: lowest evaluation 0.49 against 0.28 (Boids: 0.545), largest jump over the
-#   last third 0.055 against 0.125, first 0.8 at 130k env steps against 190k, peak 0.96, area
-#   under the curve 0.70 against 0.61.
+#   seeds (docs/results.md, "Critics' LayerNorm") this turned the recipe's mid-run collapse
+#   into a steady climb: lowest evaluation 0.49 against 0.28 (Boids: 0.545), largest jump
+#   over the last third 0.055 against 0.125, first 0.8 at 130k env steps against 190k, peak
+#   0.96, area under the curve 0.70 against 0.61.
 # - Evaluation, best/ and checkpoints' snapshots use a Polyak average of the weights over
 #   about 20k env steps (eval_polyak), while training acts with the latest ones; it is the
 #   average that stays steady (the latest weights still dip, to 0.16-0.34).

@@ -1,9 +1,9 @@
-# The 3-seed study of ARBoids, RP and SAC (docs/results.md, issues 8 and 12): exactly
+# The 3-seed study of ARBoids, RP and SAC (docs/results.md, "ARBoids vs RP vs SAC"): exactly
 # quick.yaml's method and settings, on a common budget of 250k env steps per run (no wall-clock
 # limit) with an evaluation every 10k steps (200 fixed-seed episodes at L = 2.0). The a_DRL,
 # critic_action and theta settings apply to ARBoids only; critic_layer_norm to every policy.
-# Session 4's study ran the earlier theta recipe (theta from 0.9, held 100k steps, a direct
-# a_DRL).
+# The 2026-12-14 study ran the earlier theta recipe (theta from 0.9, held 100k steps, a direct
+# a_DRL; CHANGELOG.md).
 #   arboids study configs/study.yaml --seeds 3 --defenders arboids,rp,sac --concurrent 2
 name: study
 seed: 0
@@ -46,7 +46,8 @@ runners:
   # box: twice the runs at once, where two threads would make one run 1.1-1.4x faster. The
   # arithmetic is the same either way (docs/benchmarks.md).
   update_threads: 1
-  # Compiled (torch.compile, the whole SAC step as one graph; docs/training.md). The studies of
-  # sessions 5-7 in docs/results.md ran without it (compile: false); the session-9 study
-  # repeats ARBoids with it, so that learning per env step is compared across the switch.
+  # Compiled (torch.compile, the whole SAC step as one graph; docs/training.md). The eager
+  # studies of 2026-12-15 in docs/results.md ran without it (compile: false); "Engine learning
+  # checks" there repeats ARBoids with it, so that learning per env step is compared across
+  # the switch.
   compile: true

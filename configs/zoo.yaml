@@ -1,5 +1,5 @@
 # quick.yaml's recipe trained against the attacker zoo as well as APF: a defender meant to hold
-# attackers it never met, not only the one it trained against (docs/zoo.md, docs/results.md).
+# attackers it never met, not only the one it trained against (docs/zoo.md, docs/robustness.md).
 # Everything but the opponents and the step budget is quick.yaml's; its header says why.
 name: zoo
 seed: 0
