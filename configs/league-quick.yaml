@@ -1,9 +1,13 @@
-# The README's main job: a small league that finishes in minutes on a 2-core machine.
+# The README's main job: a small league that finishes in about three minutes on a 2-core machine.
 # Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
-# frozen pool, then a 20-episode cross-play matrix and the ratings. The defender starts from the
-# shipped ARBoids (pretrained:arboids-quick: docs/results.md says how it was made and
-# what it scores), so its model settings are those it was trained with: quick.yaml's, without
-# the critics' LayerNorm (added after it was made).
+# frozen pool, then a 20-episode cross-play matrix, the ratings, and every defender snapshot
+# against APF and the gauntlet with the champion they give.
+# - The defender starts from the shipped zoo-trained ARBoids (pretrained:arboids-zoo:
+   docs/robustness.md says how it was made and what it scores) with its critics, and fine-tunes
+#   as it was trained: quick.yaml's model with LayerNorm critics, alpha near where its run
+#   ended (not 1.0, which would first pull the actor toward noise) and its own actions during
+#   the warm-up (not uniform noise).
+# - The attacker pool holds APF and the zoo (docs/zoo.md); the gauntlet is evaluation only.
 name: quick
 root: ../leagues   # relative paths in a config are relative to its folder
 env:
@@ -20,15 +24,29 @@ sampling:
   weighting: hard
   k: 2.0
   window: 50
+zoo:
+  - {kind: rush}
+  - {kind: weave}
+  - {kind: evade}
+  - {kind: orbit}
+  - {kind: feint}
+  - {kind: repulse}
+  - {kind: juke}
+gauntlet:   # configs/league-day.yaml's first three: the ones Boids loses most to
+  - {name: g-feint-near, kind: feint, params: {offset: 12.0, commit: 40.0, side: 1.0}}
+  - {name: g-feint-wide, kind: feint, params: {offset: 40.0, commit: 40.0, side: -1.0}}
+  - {name: g-orbit-wide, kind: orbit, params: {radius: 35.0, direction: 1.0, cone: 0.3}}
 evaluation:
   episodes_per_cell: 20
   seed: 0
   batch: 256
+  snapshot_episodes: 100
 training:
-  sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500, updates_per_step: 0.25,
-        actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4, theta_lr: 3.0e-5}
+  sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500, warmup_actions: policy,
+        updates_per_step: 0.25, actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4,
+        theta_lr: 3.0e-5, initial_alpha: 0.005}
   model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
-          theta_init: 0.5, theta_min: 0.2}
+          theta_init: 0.5, theta_min: 0.2, critic_layer_norm: true}
   curriculum: {enabled: false}
 init:
-  defender: pretrained:arboids-quick   # shipped with the package (policies/pretrained/)
+  defender: pretrained:arboids-zoo   # shipped with the package (policies/pretrained/)

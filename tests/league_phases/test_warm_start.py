@@ -188,3 +188,23 @@ def test_init_is_validated_as_part_of_the_config(tmp_path):
     # A client of the API may not make the server read its files.
     with pytest.raises(ValidationError, match="config.init is the server's choice"):
         LeagueCreate.model_validate({"name": "v", "phases": phases_, "init": {"defender": "/etc"}})
+
+
+def test_the_starts_are_evaluated_at_step_zero_and_can_be_the_champion(ray_local, tmp_path,
+                                                                        sources):
+    from arboids.league.champion import champion
+
+    league = leagues.create_league(tiny_config(
+        tmp_path, "starts", [{"side": "defender", "env_steps": 400}],
+        init={"defender": str(sources["defender"]), "attacker": str(sources["attacker"])},
+        gauntlet=[{"name": "g-rush", "kind": "rush", "params": {"throttle": 0.6}}]))
+    phases.evaluate_starts(league)
+    phases.evaluate_starts(league)  # a resumed league: nothing twice
+    rows = curves.read_rows(league.directory / curves.EVALUATIONS_FILE)
+    assert [(r["member"], r["against"], r["opponent"], r["league_steps"]) for r in rows] == [
+        ("defender-init", "scripted", "apf", "0"), ("defender-init", "frozen", "attacker-init", "0"),
+        ("defender-init", "gauntlet", "g-rush", "0"),
+        ("attacker-init", "scripted", "boids", "0"),
+        ("attacker-init", "frozen", "defender-init", "0")]
+    best = champion(league)
+    assert best.member == "defender-init" and best.candidates == 1 and best.opponents == 2
