@@ -140,16 +140,6 @@ def record_snapshot_evaluations(league: LeagueHandle, module: RLModule, side: st
     return rows
 
 
-def gauntlet_summary(rows: list[dict]) -> dict[str, dict[str, float]]:
-    """Per defender snapshot: its mean and worst defender success over the gauntlet rows."""
-    by_member: dict[str, list[float]] = {}
-    for row in rows:
-        if row["against"] == "gauntlet":
-            by_member.setdefault(row["member"], []).append(float(row["defender_success"]))
-    return {member: {"mean": sum(rates) / len(rates), "worst": min(rates)}
-            for member, rates in by_member.items()}
-
-
 # The panels, each read the same way from a training row and an evaluation row.
 PANELS = (
     ("defender success", lambda row: float(row["defender_success"])),
@@ -160,6 +150,10 @@ SERIES = (  # label, style, which rows
     ("training episodes", {"color": "grey", "lw": 0.8, "alpha": 0.7}, "training"),
     ("learner vs scripted (APF / Boids)", {"color": "tab:green", "marker": "o", "ms": 3}, "scripted"),
     ("learner vs latest frozen member", {"color": "tab:purple", "marker": "s", "ms": 3}, "frozen"),
+    ("defender vs gauntlet, mean", {"color": "tab:orange", "marker": "o", "ms": 3},
+     "gauntlet-mean"),
+    ("defender vs gauntlet, worst", {"color": "tab:red", "marker": "s", "ms": 3},
+     "gauntlet-worst"),
 )
 
 
@@ -243,7 +237,7 @@ def plot_progress(league: LeagueHandle, path: Path) -> Path:
         axis.set_ylabel(title, fontsize=9)
         axis.set_ylim(-0.02, 1.08)
         axis.grid(alpha=0.3)
-    figure.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=len(SERIES),
+    figure.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=3,
                   fontsize=7, frameon=False)
     axes[-1].set_xlabel("league env steps")
     figure.tight_layout(rect=(0, 0, 1, 0.965))

@@ -20,7 +20,9 @@ LEFT, RIGHT, TOP, GAP, BOTTOM = 52, 16, 44, 22, 40
 
 # How each of `curves.SERIES` is drawn here, by its key: colour, and marker (None: a bare line).
 SERIES_LOOK = {"training": ("#8a8f98", None), "scripted": ("#2e8b57", "circle"),
-               "frozen": ("#7b4fa8", "square")}
+               "frozen": ("#7b4fa8", "square"), "gauntlet-mean": ("#e08214", "circle"),
+               "gauntlet-worst": ("#b2182b", "square")}
+LEGEND_COLUMNS, LEGEND_WIDTH = 3, 300
 SIDE_COLOURS = {"defender": "#2166ac", "attacker": "#b2182b"}
 
 # Heat-map colours: attacker wins (0) to defender wins (1), through a light neutral.
@@ -71,10 +73,13 @@ def phase_curves(config: LeagueConfig, rows: dict[str, list[dict]]) -> Markup:
     def x_of(steps: float) -> float:
         return LEFT + plot_width * steps / max(total, 1)
 
-    content = [_element("text", escape(label), x=LEFT + 24 + 250 * index, y=14, class_="legend")
-               + _element("line", x1=LEFT + 250 * index, x2=LEFT + 18 + 250 * index, y1=10, y2=10,
-                          stroke=SERIES_LOOK[key][0], stroke_width=2)
-               for index, (label, _, key) in enumerate(SERIES)]
+    content = []
+    for index, (label, _, key) in enumerate(SERIES):
+        column, row = index % LEGEND_COLUMNS, index // LEGEND_COLUMNS
+        x, y = LEFT + LEGEND_WIDTH * column, 10 + 13 * row
+        content.append(_element("text", escape(label), x=x + 24, y=y + 4, class_="legend")
+                       + _element("line", x1=x, x2=x + 18, y1=y, y2=y,
+                                  stroke=SERIES_LOOK[key][0], stroke_width=2))
     for panel, (title, value_of) in enumerate(PANELS):
         top = TOP + panel * (PANEL_HEIGHT + GAP)
 

@@ -111,8 +111,10 @@ def _write_curves(league: leagues.LeagueHandle, chance: random.Random) -> None:
                              "defender_success": counts.success_rate,
                              **{name: getattr(counts, name) for name in curves.OUTCOMES}})
         member = f"{side}-p{phase}-{PHASE_STEPS}"
+        gauntlet = ("g-orbit-wide", "g-feint-near") if side == "defender" else ()
         for against, opponent in (("scripted", "apf" if side == "defender" else "boids"),
-                                  ("frozen", "attacker-p1-2000" if phase >= 2 else None)):
+                                  ("frozen", "attacker-p1-2000" if phase >= 2 else None),
+                                  *(("gauntlet", name) for name in gauntlet)):
             if opponent is None:
                 continue
             counts = _round(chance, level + 0.1 * (1 if side == "defender" else -1))

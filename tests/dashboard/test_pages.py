@@ -123,8 +123,10 @@ def test_the_curves_are_drawn_with_every_snapshot_evaluation(client):
     page = client.get("/ui/demo").text
     svg = re.search(r"<svg.*?</svg>", page, re.S).group(0)
     assert svg.count("<polyline") >= 3 * 4  # three panels, training in each of four phases
-    # Three panels, a marker per evaluation row (6) in each.
-    assert len(re.findall(r"<title>(defender|attacker)-p\d-2000 at", svg)) == 3 * 6
+    # Three panels, in each a marker per APF / Boids / frozen evaluation row (6) and, for each
+    # of the two defender snapshots, its gauntlet mean and its gauntlet worst.
+    assert len(re.findall(r"<title>(defender|attacker)-p\d-2000 at", svg)) == 3 * (6 + 2 * 2)
+    assert "defender vs gauntlet, worst" in svg
 
 
 def test_ensembles_are_created_through_the_api_with_the_token(client, auth):
