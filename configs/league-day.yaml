@@ -2,11 +2,11 @@
 # the paper's five alternating phases (defender first), warm-started from a trained quick.yaml
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
-# The start is a 250k-step run of quick.yaml's recipe as it was before the critics' LayerNorm
-# (configs/study.yaml, seed 2, critic_layer_norm off; the league results were measured so):
-#     sed -e 's/^seed: 0/seed: 2/' -e 's/critic_layer_norm: true/critic_layer_norm: false/' \
-#         configs/study.yaml > /tmp/study-s2.yaml
-#     arboids train --config /tmp/study-s2.yaml --out runs/league-init
+# The start is the shipped zoo-trained ARBoids with its critics (pretrained:arboids-zoo,
+# docs/robustness.md). The day league's results in docs/results.md were measured from a
+# 250k-step quick.yaml run without the critics' LayerNorm and without the zoo (the file as of
+# commit ae3e1c1); from this start it is the robustness league: the zoo in the pool under PFSP,
+# the gauntlet beside APF on every defender snapshot.
 #     arboids league start configs/league-day.yaml
 #
 # Attacker phases of 80k steps: a fresh attacker SAC beats APF against a trained defender after
@@ -15,7 +15,7 @@
 # `name: day-mixture` and the defender_sampling line uncommented.
 # - Snapshots are Polyak averages of the learner's weights over about 20k env steps
 #   (sac.eval_polyak): on quick.yaml's recipe they swing less and dip less deeply than the raw
-#   weights (docs/results.md). alpha starts at 0.05, near where a trained run ends (0.01), not
+#   weights (docs/results.md). alpha starts at 0.01, near where a trained run ends, not
 #   at 1.0, which would first pull the warm-started actor towards noise.
 name: day
 root: ../leagues   # relative paths in a config are relative to its folder
@@ -64,11 +64,11 @@ evaluation:
 training:
   # quick.yaml's recipe, so that the start's weights fit and act as they were trained.
   model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
-          theta_init: 0.5, theta_min: 0.2}
+          theta_init: 0.5, theta_min: 0.2, critic_layer_norm: true}
   sac: {actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4, theta_lr: 3.0e-5,
         batch_size: 256, buffer_size: 500000, warmup_steps: 5000, warmup_actions: policy,
-        updates_per_step: 0.25, initial_alpha: 0.05, eval_polyak: 0.95}
+        updates_per_step: 0.25, initial_alpha: 0.01, eval_polyak: 0.95}
   curriculum: {enabled: false}
   runners: {envs_per_runner: 64, rollout_fragment_length: 1}
 init:
-  defender: ../runs/league-init
+  defender: pretrained:arboids-zoo

@@ -3,7 +3,7 @@
 # frozen pool, then a 20-episode cross-play matrix, the ratings, and every defender snapshot
 # against APF and the gauntlet with the champion they give.
 # - The defender starts from the shipped zoo-trained ARBoids (pretrained:arboids-zoo:
-   docs/robustness.md says how it was made and what it scores) with its critics, and fine-tunes
+#   docs/robustness.md says how it was made and what it scores) with its critics, and fine-tunes
 #   as it was trained: quick.yaml's model with LayerNorm critics, alpha near where its run
 #   ended (not 1.0, which would first pull the actor toward noise) and its own actions during
 #   the warm-up (not uniform noise).

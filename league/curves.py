@@ -240,7 +240,7 @@ def plot_progress(league: LeagueHandle, path: Path) -> Path:
     figure.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=3,
                   fontsize=7, frameon=False)
     axes[-1].set_xlabel("league env steps")
-    figure.tight_layout(rect=(0, 0, 1, 0.965))
+    figure.tight_layout(rect=(0, 0, 1, 0.94))
     figure.savefig(path)
     plt.close(figure)
     return Path(path)
