@@ -116,3 +116,31 @@ def test_the_nash_view_prints_the_equilibrium_mix_apart_from_each_members_score(
     assert "  defender mix: d-final 60%, d-init 40%" in lines  # boids plays no part in it
     assert "  defenders against the other side's mix: d-final 97%, d-init 96%, boids 56%" in lines
     assert "  attacker mix: apf 97%, a-1 3%" in lines
+
+
+def test_the_champion_is_the_best_worst_case_not_the_newest(root):
+    from arboids.league import curves
+
+    def row(member: str, against: str, opponent: str, success: float) -> dict:
+        return {"phase": 0, "side": "defender", "member": member, "phase_steps": 10,
+                "league_steps": 10, "against": against, "opponent": opponent, "episodes": 100,
+                "defender_success": success, "attacker_success": 1 - success,
+                "capture": int(100 * success), "timeout": 0, "breach": 100 - int(100 * success),
+                "collision": 0, "passed": 0}
+
+    curves.append_rows(root / "alpha" / curves.EVALUATIONS_FILE, curves.EVALUATION_COLUMNS, [
+        row("defender-p0-5", "scripted", "apf", 0.90), row("defender-p0-5", "gauntlet", "g", 0.85),
+        row("defender-p0-10", "scripted", "apf", 0.99), row("defender-p0-10", "gauntlet", "g", 0.60),
+        row("defender-p0-10", "frozen", "attacker-x", 0.10)])  # frozen rows are not judged
+    best = json.loads(_run(root, "champion", "--json").output)
+    assert (best["member"], best["worst"], best["worst_opponent"]) == ("defender-p0-5", 0.85, "g")
+    assert best["candidates"] == 2
+    taken = root / "taken"
+    taken.mkdir()
+    refused = _run(root, "champion", "--export", str(taken))
+    assert refused.exit_code == 2 and "exists" in refused.output
+
+
+def test_a_league_without_evaluated_defenders_has_no_champion(root):
+    result = _run(root, "champion")
+    assert result.exit_code == 2 and "no evaluated defender snapshot" in result.output
