@@ -1,7 +1,6 @@
 """Quiet commands: the libraries' log lines go to a file, and a rate with no episode yet is '–'."""
 
 import logging
-import warnings
 
 import pytest
 
@@ -37,7 +36,9 @@ def test_library_records_go_to_the_file_and_not_to_the_terminal(tmp_path, librar
     assert library_loggers not in logging.getLogger("ray.rllib").handlers
     logging.getLogger("ray.rllib.algorithms.sac").warning("You are running SAC on the new API stack!")
     logging.getLogger("ray.tune.utils.util").warning("Install gputil for GPU system monitoring.")
-    warnings.warn("RLModule(config=...) is deprecated", DeprecationWarning, stacklevel=1)
+    # RLlib logs its deprecations as records of its own loggers, as it does these.
+    logging.getLogger("ray.rllib.core.rl_module.rl_module").warning(
+        "DeprecationWarning: `RLModule(config=[RLModuleConfig object])` has been deprecated.")
     text = path.read_text()
     assert "new API stack" in text and "Install gputil" in text and "RLModule(config=" in text
 

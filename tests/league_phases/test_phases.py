@@ -95,7 +95,7 @@ def test_every_snapshot_is_evaluated_on_fixed_seeds(two_phase_league, tmp_path):
         member = pool.get_member(league, row["member"])
         module = load_module(league.path_of(member), member.side)
         again = curves.evaluate_learner(league, module, member.side,
-                                        pool.get_member(league, row["opponent"]))
+                                        pool.player(league, pool.get_member(league, row["opponent"])))
         assert again.success_rate == float(row["defender_success"])
         assert [getattr(again, name) for name in curves.OUTCOMES] == \
             [int(row[name]) for name in curves.OUTCOMES]
