@@ -319,7 +319,8 @@ def _print_ratings(public) -> None:
             # Each member's own success against the other side's mix: where the mix is beaten.
             ranked = sorted(scores.items(), key=lambda item: -item[1])
             typer.echo(f"  {role}s against the other side's mix: "
-                       + ", ".join(f"{n} {s:.0%}" for n, s in ranked))
+                       # The solver's round-off can leave -0.0, which reads as a sign.
+                       + ", ".join(f"{n} {max(s, 0.0):.0%}" for n, s in ranked))
 
 
 @app.command("matrix")
