@@ -69,6 +69,8 @@ training:
         batch_size: 256, buffer_size: 500000, warmup_steps: 5000, warmup_actions: policy,
         updates_per_step: 0.25, initial_alpha: 0.01, eval_polyak: 0.95}
   curriculum: {enabled: false}
-  runners: {envs_per_runner: 64, rollout_fragment_length: 1}
+  # 50 episodes at once: an iteration is then exactly 1,000 env steps, so that the phases and
+  # snapshots end where they say (a league refuses lengths that are not whole iterations).
+  runners: {envs_per_runner: 50, rollout_fragment_length: 1}
 init:
   defender: pretrained:arboids-zoo

@@ -21,4 +21,7 @@ evaluation:
   episodes_per_cell: 100
   seed: 0
   batch: 1024
-training: {}
+training:
+  # 50 episodes at once: an iteration is then exactly 1,000 env steps, so that the phases and
+  # snapshots end where they say (a league refuses lengths that are not whole iterations).
+  runners: {envs_per_runner: 50, rollout_fragment_length: 1}

@@ -48,5 +48,8 @@ training:
   model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
           theta_init: 0.5, theta_min: 0.2, critic_layer_norm: true}
   curriculum: {enabled: false}
+  # 50 episodes at once: an iteration is then exactly 1,000 env steps, so that the phases and
+  # snapshots end where they say (a league refuses lengths that are not whole iterations).
+  runners: {envs_per_runner: 50, rollout_fragment_length: 1}
 init:
   defender: pretrained:arboids-zoo   # shipped with the package (policies/pretrained/)

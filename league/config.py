@@ -313,6 +313,29 @@ class LeagueConfig(_Section):
                              "defender learner can play; give it as defender_sampling")
         return self
 
+    def unfit_phases(self) -> list[str]:
+        """Why phases cannot run as written, one line each ([] when all can).
+
+        A learner trains in whole iterations (`training.runners.iteration_steps`), so a phase
+        can only end, and snapshot, where one ends: a phase length or a snapshot interval that
+        is not a whole number of iterations would be run longer than asked and misnamed.
+        """
+        runners = self.training.runners
+        iteration = runners.iteration_steps
+        problems = []
+        for index, phase in enumerate(self.phases):
+            for field in ("env_steps", "snapshot_every"):
+                steps = getattr(phase, field)
+                if steps is not None and steps % iteration:
+                    problems.append(
+                        f"phases.{index}.{field}={steps} is not a whole number of training "
+                        f"iterations of {iteration} env steps (runners.steps_per_iteration "
+                        f"{runners.steps_per_iteration} rounded up to whole samples of "
+                        f"envs_per_runner x rollout_fragment_length = "
+                        f"{runners.envs_per_runner * runners.rollout_fragment_length}); use a "
+                        f"multiple of {iteration}")
+        return problems
+
     def sampling_for(self, side: Side) -> SamplingConfig:
         """How the learner of `side` draws its opponents."""
         if side == "defender" and self.defender_sampling is not None:

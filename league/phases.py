@@ -306,6 +306,9 @@ def evaluate_starts(league: LeagueHandle) -> None:
 
 def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     """Every phase not completed yet (resuming a killed one), then the matrix and the ratings."""
+    problems = league.config.unfit_phases()
+    if problems:  # refused before any work, rather than run longer than asked
+        raise LeagueError("; ".join(problems))
     pool.sweep_orphans(league)
     evaluate_starts(league)
     total = len(league.config.phases)

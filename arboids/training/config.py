@@ -189,6 +189,13 @@ class RunnerSettings(_Section):
                              "runners.update_threads: 1")
         return self
 
+    @property
+    def iteration_steps(self) -> int:
+        """Env steps one `algo.train()` iteration takes: `steps_per_iteration` rounded up to
+        whole samples of `envs_per_runner` x `rollout_fragment_length`."""
+        sample = self.envs_per_runner * self.rollout_fragment_length
+        return -(-self.steps_per_iteration // sample) * sample
+
 
 class PriorSettings(_Section):
     """Start ARBoids / RP at the Boids prior (`arboids.training.prior`): behaviour-clone a_DRL

@@ -270,3 +270,18 @@ def test_progress_is_recorded_when_every_iteration_ends_in_a_snapshot(ray_local,
     assert {"defender-p0-200", "defender-p0-400", "defender-p0-600"} <= {m.name for m in pool.pool(league)}
     assert recorded[1:] == [200, 400]  # after each mid-phase snapshot; the last one completes it
     assert leagues.status(league).phases[0].status == "completed"
+
+
+def test_phases_that_are_not_whole_iterations_are_refused_before_any_work(tmp_path):
+    from arboids.league.config import LeagueConfig
+
+    league = leagues.create_league(LeagueConfig(
+        name="ragged", root=tmp_path, phases=[{"side": "defender", "env_steps": 600,
+                                                "snapshot_every": 300}]))
+    with pytest.raises(LeagueError) as refused:
+        phases.run_league(league)
+    message = str(refused.value)
+    assert "phases.0.env_steps=600" in message and "phases.0.snapshot_every=300" in message
+    assert "multiple of 1024" in message  # 1000 rounded up to whole samples of 64 episodes
+    assert [p.status for p in leagues.status(league).phases] == ["pending"]
+    assert not (league.directory / curves.EVALUATIONS_FILE).exists()
