@@ -15,7 +15,7 @@ torch.compile into one graph:
     -> their gradients (`torch.autograd.grad`, traced into the graph: dynamo's
        `trace_autograd_ops`, set by `algorithm.configure_compiler`)
     -> non-finite gradients made finite (as `LeagueSACLearner.step_optimizers` does)
-    -> Adam, for each of the learner's optimizers at its own learning rate
+    -> Adam (torch's), for each of the learner's optimizers at its own learning rate
     -> SAC's soft target update.
 
 The state it moves is the learner's own: the module's parameters, log-alpha, the target
@@ -45,6 +45,7 @@ import types
 
 import torch
 from ray.rllib.core.columns import Columns
+from torch.optim.adam import adam
 
 from arboids.policies.networks import constant_weights_on
 
@@ -192,19 +193,13 @@ def _sac_step(step: CompiledSACStep, trained, exp_avgs, exp_avg_sqs, counts, tar
     with torch.no_grad():
         for k, (positions, (beta1, beta2), eps) in enumerate(zip(step.positions, step.constants.betas,
                                                                   step.constants.eps)):
-            for i in positions:
-                if grads[i] is None:
-                    continue
-                grad = torch.where(finite, grads[i], grads[i].nan_to_num())
-                counts[i].add_(1)
-                # Adam's bias corrections in double, as torch's Adam computes them: in float32,
-                # 1 - 0.999^t is off by 1e-5 of itself at t = 1.
-                count = counts[i].double()
-                correction1 = (1 - beta1 ** count).float()
-                correction2 = (1 - beta2 ** count).float()
-                exp_avgs[i].lerp_(grad, 1 - beta1)
-                exp_avg_sqs[i].mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-                denominator = exp_avg_sqs[i].sqrt() / correction2.sqrt() + eps
-                trained[i].sub_(lrs[k] / correction1 * exp_avgs[i] / denominator)
+            # torch's own Adam as a function (its fused kernel, the eager optimizers', cannot be
+            # traced with a tensor learning rate); capturable: the step counts stay tensors.
+            used = [i for i in positions if grads[i] is not None]
+            adam([trained[i] for i in used],
+                 [torch.where(finite, grads[i], grads[i].nan_to_num()) for i in used],
+                 [exp_avgs[i] for i in used], [exp_avg_sqs[i] for i in used], [], [counts[i] for i in used],
+                 foreach=False, capturable=True, has_complex=False, amsgrad=False, beta1=beta1,
+                 beta2=beta2, lr=lrs[k], weight_decay=0.0, eps=eps, maximize=False)
         torch._foreach_lerp_(targets, [trained[i] for i in step.main], step.constants.tau)
     return critic.detach(), actor.detach(), alpha_loss.detach(), alpha, finite
