@@ -43,7 +43,7 @@ evaluation:
   snapshot_episodes: 100
 training:
   sac: {batch_size: 256, buffer_size: 100000, warmup_steps: 500, warmup_actions: policy,
-        updates_per_step: 0.25, actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4,
+        updates_per_step: 0.25, actor_lr: 3.0e-5, critic_lr: 3.0e-4, alpha_lr: 3.0e-4,
         theta_lr: 3.0e-5, initial_alpha: 0.005}
   model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
           theta_init: 0.5, theta_min: 0.2, critic_layer_norm: true}
