@@ -91,6 +91,11 @@ def constant_weights() -> Iterator[None]:
         _constant.on = before
 
 
+def constant_weights_on() -> bool:
+    """Whether `constant_weights` is on in this thread."""
+    return _constant.on
+
+
 class StackedLinear(nn.Module):
     """`copies` independent linear layers run as one batched matmul.
 

@@ -47,7 +47,6 @@ sampling.
 from __future__ import annotations
 
 import copy
-import functools
 import logging
 import threading
 import time
@@ -386,9 +385,7 @@ class LeagueSACLearner(SACTorchLearner):
         if module_id not in self._compiled_steps:
             if config.grad_clip is not None or config.log_gradients:
                 raise ValueError("runners.compile steps without gradient clipping or logging")
-            self._compiled_steps[module_id] = CompiledSACStep(
-                self, module_id, functools.partial(self.sac_losses, module_id, config),
-                anchored=self.anchored(module_id), tau=config.tau)
+            self._compiled_steps[module_id] = CompiledSACStep(self, module_id)
         critic_loss, actor_loss, alpha_loss, alpha, finite = self._compiled_steps[module_id](module_batch)
         if not finite:
             logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
