@@ -24,6 +24,9 @@ class MemberPublic(RowPublic):
     name: str
     side: str
     kind: str
+    params: dict[str, float | list[float]] = Field(
+        default_factory=dict, description="A scripted member's parameters: a value, or "
+        "[low, high] drawn per episode (docs/zoo.md).")
     phase: int | None
     env_steps: int
     parent_id: int | None

@@ -157,3 +157,19 @@ def _json(body) -> str:
     import json
 
     return json.dumps(body)  # allows inf, which the API must refuse
+
+
+def test_the_pool_shows_a_zoo_members_parameters(tmp_path):
+    from arboids.league.api import Settings, create_app
+    from arboids.league.config import LeagueConfig
+    from arboids.league.services import leagues
+    from dashboard_harness import TOKEN
+    from fastapi.testclient import TestClient
+
+    leagues.create_league(LeagueConfig(
+        name="zoo", root=tmp_path, phases=[{"side": "defender", "env_steps": 1000}],
+        zoo=[{"name": "feint-wide", "kind": "feint", "params": {"offset": [25, 35], "side": 1}}]))
+    with TestClient(create_app(Settings(root=tmp_path, token=TOKEN))) as client:
+        page = client.get("/ui/zoo/pool").text
+    row = re.search(r'<tr data-member="feint-wide">.*?</tr>', page, re.S).group(0)
+    assert "feint" in row and "offset=25.0–35.0" in row and "side=1.0" in row
