@@ -35,13 +35,13 @@ TWO_PI = 2.0 * np.pi
 
 @dataclass(frozen=True)
 class ScriptedPolicy:
-    """One scripted kind: its side, its function and its parameters' default ranges."""
+    """One scripted kind: its side, its function and its parameters' default ranges (what each
+    does: the functions' docstrings and docs/zoo.md)."""
 
     kind: str
     side: str
     act: Act
     params: Mapping[str, tuple[float, float]]
-    summary: str
 
 
 # ---- shared pieces of the attacker strategies --------------------------------------------------
@@ -180,26 +180,19 @@ def juke(obs: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 SCRIPTED: dict[str, ScriptedPolicy] = {policy.kind: policy for policy in (
-    ScriptedPolicy("boids", "defender", boids, {}, "the Boids flocking controller"),
-    ScriptedPolicy("apf", "attacker", apf, {}, "artificial potential field (the paper's attacker)"),
-    ScriptedPolicy("rush", "attacker", rush, {"throttle": (0.7, 1.0), "aim_off": (-0.3, 0.3)},
-                   "straight for the target"),
+    ScriptedPolicy("boids", "defender", boids, {}),
+    ScriptedPolicy("apf", "attacker", apf, {}),
+    ScriptedPolicy("rush", "attacker", rush, {"throttle": (0.7, 1.0), "aim_off": (-0.3, 0.3)}),
     ScriptedPolicy("weave", "attacker", weave,
-                   {"amplitude": (0.4, 1.1), "wavelength": (8.0, 30.0), "phase": (0.0, TWO_PI)},
-                   "a sine path toward the target"),
-    ScriptedPolicy("evade", "attacker", evade, {"trigger": (8.0, 15.0), "angle": (0.8, 1.8)},
-                   "bends away from the nearest defender"),
+                   {"amplitude": (0.4, 1.1), "wavelength": (8.0, 30.0), "phase": (0.0, TWO_PI)}),
+    ScriptedPolicy("evade", "attacker", evade, {"trigger": (8.0, 15.0), "angle": (0.8, 1.8)}),
     ScriptedPolicy("orbit", "attacker", orbit,
-                   {"radius": (18.0, 30.0), "direction": (-1.0, 1.0), "cone": (0.5, 1.2)},
-                   "circles the target while a defender blocks the way"),
+                   {"radius": (18.0, 30.0), "direction": (-1.0, 1.0), "cone": (0.5, 1.2)}),
     ScriptedPolicy("feint", "attacker", feint,
-                   {"offset": (15.0, 35.0), "commit": (18.0, 35.0), "side": (-1.0, 1.0)},
-                   "aims beside the target, then commits"),
+                   {"offset": (15.0, 35.0), "commit": (18.0, 35.0), "side": (-1.0, 1.0)}),
     ScriptedPolicy("repulse", "attacker", repulse,
-                   {"attraction": (0.05, 0.3), "gain": (300.0, 6000.0), "reach": (10.0, 15.0)},
-                   "a potential field on the sensed defenders"),
-    ScriptedPolicy("juke", "attacker", juke, {"trigger": (6.0, 11.0), "angle": (1.2, 2.2)},
-                   "a hard sidestep when a defender comes close"),
+                   {"attraction": (0.05, 0.3), "gain": (300.0, 6000.0), "reach": (10.0, 15.0)}),
+    ScriptedPolicy("juke", "attacker", juke, {"trigger": (6.0, 11.0), "angle": (1.2, 2.2)}),
 )}
 ZOO = tuple(kind for kind, policy in SCRIPTED.items() if policy.side == "attacker" and policy.params)
 MAX_PARAMS = max(len(policy.params) for policy in SCRIPTED.values())
