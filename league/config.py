@@ -313,8 +313,8 @@ class LeagueConfig(_Section):
                              "defender learner can play; give it as defender_sampling")
         return self
 
-    def unfit_phases(self) -> list[str]:
-        """Why phases cannot run as written, one line each ([] when all can).
+    def unfit_phases(self, start: int = 0) -> list[str]:
+        """Why the phases from `start` on cannot run as written, one line each ([] if all can).
 
         A learner trains in whole iterations (`training.runners.iteration_steps`), so a phase
         can only end, and snapshot, where one ends: a phase length or a snapshot interval that
@@ -323,7 +323,7 @@ class LeagueConfig(_Section):
         runners = self.training.runners
         iteration = runners.iteration_steps
         problems = []
-        for index, phase in enumerate(self.phases):
+        for index, phase in enumerate(self.phases[start:], start):
             for field in ("env_steps", "snapshot_every"):
                 steps = getattr(phase, field)
                 if steps is not None and steps % iteration:

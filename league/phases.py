@@ -306,7 +306,8 @@ def evaluate_starts(league: LeagueHandle) -> None:
 
 def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     """Every phase not completed yet (resuming a killed one), then the matrix and the ratings."""
-    problems = league.config.unfit_phases()
+    upcoming = leagues.next_phase(league)
+    problems = [] if upcoming is None else league.config.unfit_phases(upcoming.index)
     if problems:  # refused before any work, rather than run longer than asked
         raise LeagueError("; ".join(problems))
     pool.sweep_orphans(league)
