@@ -1,7 +1,7 @@
 # An exploit probe of the shipped zoo-trained defender (docs/robustness.md): one exploiter phase,
 # a fresh attacker SAC trained against pretrained:arboids-zoo alone, snapshotted every 50k env
 # steps and evaluated on the evaluation seeds against it (evaluations.csv, "frozen" rows).
-#     arboids league start configs/probe-zoo.yaml
+#     arboids league start configs/league-probe-zoo.yaml
 # The attacker's range penalty is 0.02, not the default 0.1: at 0.1 being captured ends a
 # penalty that outweighs the capture, so a learned attacker is paid to be caught
 # (docs/results.md, "Why learned attackers are weak"). Give another defender with init.defender.
