@@ -22,6 +22,7 @@ from fastapi.templating import Jinja2Templates
 from jinja2 import Environment, FileSystemLoader
 
 from .. import curves
+from ..champion import champion
 from ..config import NAME_PATTERN
 from ..errors import LeagueError, field_errors, summary
 from ..services import ensembles, episodes, evaluations, jobs, leagues, matrix, pool, ratings
@@ -104,6 +105,7 @@ def league_page(request: Request, league: Name, settings: SettingsDep):
         "jobs": [job_public(league, job) for job in jobs.list_jobs(handle)],
         "defenders": [m.name for m in pool.pool(handle, "defender")],
         "curves": charts.phase_curves(handle.config, curves.curve_rows(handle)),
+        "champion": champion(handle),
     })
 
 

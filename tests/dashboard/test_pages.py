@@ -173,3 +173,12 @@ def test_the_pool_shows_a_zoo_members_parameters(tmp_path):
         page = client.get("/ui/zoo/pool").text
     row = re.search(r'<tr data-member="feint-wide">.*?</tr>', page, re.S).group(0)
     assert "feint" in row and "offset=25.0–35.0" in row and "side=1.0" in row
+
+
+def test_the_league_page_names_its_champion(client, demo):
+    from arboids.league.champion import champion
+
+    best = champion(demo)
+    paragraph = re.search(r'<p id="champion">.*?</p>', client.get("/ui/demo").text, re.S).group(0)
+    assert best.member in paragraph and best.worst_opponent in paragraph
+    assert f"{100 * best.worst:.1f}%" in paragraph
