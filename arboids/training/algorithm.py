@@ -146,8 +146,8 @@ def configure_compiler() -> None:
       on an AVX-512 CPU every kernel that stores a bool mask (LeakyReLU's backward keeps one
       per layer) ran about 15x slower than eager: ATen's mask-to-bool conversion relies on
       gcc's loop vectoriser. On an AVX2-only CPU those stores are slow with or without the
-      flag, and the masks cost the update about 1% there (docs/benchmarks.md, sessions 9 and
-      10). `g++` stays the fallback where no `c++` exists.
+      flag, and the masks cost the update about 1% there (docs/benchmarks.md, its
+      2026-12-17 sections). `g++` stays the fallback where no `c++` exists.
     - Random draws stay ATen's (`fallback_random`): the update draws exactly what the eager
       update draws from the torch generator, so a run's draws do not depend on the switch, and
       inductor's own scalar generator was slower than the rest of the kernel it sat in.

@@ -7,7 +7,7 @@ Why one graph: at `quick.yaml`'s sizes an update is about 600 small torch calls,
 their overhead costs as much as their arithmetic. Compiling only the module's forward pass
 (with its backward) left outside the losses, the autograd engine between the two graphs, four
 Adam steps with their Python, the finiteness check and the target update: about a quarter of
-the update (docs/benchmarks.md, session 12). Here all of it is one function, traced once by
+the update (docs/benchmarks.md, 2026-12-18). Here all of it is one function, traced once by
 torch.compile into one graph:
 
     the module's training outputs (`SACModule.training_outputs`)
