@@ -116,13 +116,18 @@ def evaluate_learner(league: LeagueHandle, module: RLModule, side: str,
     return count_outcomes(codes)
 
 
+def evaluated(league: LeagueHandle, member: str) -> bool:
+    """Whether evaluations.csv holds `member`'s rows already."""
+    return any(row["member"] == member
+               for row in read_rows(league.directory / EVALUATIONS_FILE))
+
+
 def record_snapshot_evaluations(league: LeagueHandle, module: RLModule, side: str,
                                 phase_index: int, phase_steps: int, member: str) -> list[dict]:
     """Evaluate snapshot `member` (the learner's `module`) against its snapshot opponents and
     append their rows to evaluations.csv, unless it holds the member already; returns the rows
     appended."""
-    path = league.directory / EVALUATIONS_FILE
-    if any(row["member"] == member for row in read_rows(path)):
+    if evaluated(league, member):
         return []  # evaluated before a crash
     rows = []
     for against, opponent in snapshot_opponents(league, side):
@@ -136,7 +141,7 @@ def record_snapshot_evaluations(league: LeagueHandle, module: RLModule, side: st
             # past every defender; a collision is the defenders' loss, not the attacker's win.
             "attacker_success": (counts.breach + counts.passed) / counts.episodes,
             **{name: getattr(counts, name) for name in OUTCOMES}})
-    append_rows(path, EVALUATION_COLUMNS, rows)
+    append_rows(league.directory / EVALUATIONS_FILE, EVALUATION_COLUMNS, rows)
     return rows
 
 

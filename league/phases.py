@@ -299,7 +299,8 @@ def evaluate_starts(league: LeagueHandle) -> None:
 
     for side in ("defender", "attacker"):
         member = start_member(league, side)
-        if member is not None:
+        # Checked before loading: a resumed league has evaluated its starts already.
+        if member is not None and not curves.evaluated(league, member.name):
             curves.record_snapshot_evaluations(league, load_module(league.path_of(member), side),
                                                side, 0, 0, member.name)
 
