@@ -63,6 +63,12 @@ def champion(league: LeagueHandle) -> Champion | None:
     return Champion(best, worst, worst_opponent, mean, len(scores[best]), len(scores))
 
 
+def champion_name(league: LeagueHandle) -> str | None:
+    """The champion's member name, or None before the first evaluated defender snapshot."""
+    best = champion(league)
+    return None if best is None else best.member
+
+
 def _matrix_columns(league: LeagueHandle, candidates: list[str]) -> dict[str, dict[str, float]]:
     """{attacker: {candidate: defender success}} for the attackers every candidate has played."""
     current = matrix.matrix(league)

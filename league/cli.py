@@ -27,7 +27,7 @@ from pydantic import ValidationError
 
 from arboids.config_files import ConfigError
 
-from .domain.jobs import Evaluate, Exploit, FillMatrix, JobParams, RunPhases
+from .domain.jobs import Exploit, FillMatrix, JobParams, RunPhases
 from .errors import LeagueError, describe, field_errors
 from .lock import LeagueLocked
 
@@ -170,11 +170,13 @@ def _run_league(handle: leagues.LeagueHandle, detach: bool, verbose: bool) -> No
     _job(handle, _params(RunPhases), detach, "league", verbose)
     if detach:
         return
+    from .champion import champion_name
     from .curves import plot_progress
     from .services.views import ratings_public
 
     typer.echo(f"league {handle.name!r}: every phase completed\n")
-    _print_ratings(ratings_public(ratings.ratings(handle), ratings.nash(handle)))
+    _print_ratings(ratings_public(ratings.ratings(handle), ratings.nash(handle),
+                                  champion_name(handle)))
     matrix_plot = handle.directory / "matrix.png"
     _plot_matrix(matrix.matrix(handle), matrix_plot)
     typer.echo(f"\ncross-play matrix plot: {matrix_plot}")
@@ -214,8 +216,10 @@ def _print_robustness(handle: leagues.LeagueHandle) -> None:
 def champion_command(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
                      as_json: JsonOption = False,
                      export: Annotated[Path | None, typer.Option(
-                         help="Also copy the champion's snapshot (actor and critics) to this "
-                         "new directory.")] = None) -> None:
+                         help="Also copy the champion's snapshot (module.pt with actor and "
+                         "critics, meta.json) to this new directory: a snapshot directory "
+                         "that `arboids evaluate`, `init:` and `arboids export` take.")]
+                     = None) -> None:
     """The league's most robust defender snapshot: the best worst case against APF and the
     gauntlet on the evaluation seeds (not the newest one)."""
     from .champion import champion
@@ -228,7 +232,11 @@ def champion_command(root: RootOption = DEFAULT_ROOT, league: LeagueOption = Non
     if export is not None:
         if export.exists():
             raise LeagueError(f"{export} exists; give a new directory")
-        shutil.copytree(handle.path_of(pool.get_member(handle, best.member)), export)
+        source = handle.path_of(pool.get_member(handle, best.member))
+        if source is None:  # evaluations.csv names learned snapshots, unless edited by hand
+            raise LeagueError(f"the champion {best.member!r} is scripted: it has no snapshot "
+                              f"to export")
+        shutil.copytree(source, export)
     if as_json:
         typer.echo(json.dumps(best.as_dict(), indent=2))
         return
@@ -291,12 +299,15 @@ def list_pool(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
 def show_ratings(root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             nash: Annotated[bool, typer.Option(help="Add Nash averaging of the matrix.")] = False,
             as_json: JsonOption = False) -> None:
-    """Leaderboards per role (OpenSkill mu, sigma; sorted by mu - 3 sigma)."""
+    """Leaderboards per role (OpenSkill mu, sigma; sorted by mu - 3 sigma), the champion
+    defender marked (`arboids league champion`)."""
+    from .champion import champion_name
     from .services import leagues, ratings
     from .services.views import ratings_public
 
     handle = leagues.open_league(root, league)
-    public = ratings_public(ratings.ratings(handle), ratings.nash(handle) if nash else None)
+    public = ratings_public(ratings.ratings(handle), ratings.nash(handle) if nash else None,
+                            champion_name(handle))
     if as_json:
         typer.echo(public.model_dump_json(indent=2))
         return
@@ -307,8 +318,10 @@ def _print_ratings(public) -> None:
     for role, rows in (("defender", public.defender), ("attacker", public.attacker)):
         typer.echo(f"{role}s")
         for rank, row in enumerate(rows, 1):
+            # The champion is judged on its worst case, not on mu: it need not lead the board.
+            mark = "  champion (best worst case)" if row.champion else ""
             typer.echo(f"  {rank:3d}. {row.member:24s} mu {row.mu:6.2f} ± {row.sigma:5.2f}  "
-                       f"(mu-3σ {row.ordinal:6.2f})")
+                       f"(mu-3σ {row.ordinal:6.2f}){mark}")
     if public.nash is not None:
         typer.echo(f"Nash value (defender success at equilibrium): {public.nash.value:.1%}")
         for role, mixture, scores in (
@@ -408,26 +421,32 @@ def _plot_matrix(current: matrix.Matrix, path: Path) -> None:
 @_friendly
 def evaluate(member: Annotated[str, typer.Argument(help="Pool member name.")],
              against: Annotated[str, typer.Option(
-                 help='"pool" or an ensemble name.')] = "pool",
+                 help='"pool", an ensemble name, or a scripted attacker for a defender: KIND or '
+                 "KIND:NAME=VALUE,NAME=LOW..HIGH, e.g. weave, 'orbit:radius=22' (docs/zoo.md); "
+                 "KIND: when an ensemble has that name.")] = "pool",
              root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
              as_json: JsonOption = False, detach: DetachOption = False) -> None:
-    """MEMBER against the pool or an ensemble: per opponent, mixture, worst, overfitting."""
-    from .services import leagues
+    """MEMBER against the pool or an ensemble: per opponent, mixture, worst, overfitting.
+    Against a scripted attacker: a defender on the league's evaluation seeds, stored nowhere."""
+    from .services import evaluations, leagues
 
+    params = _params(evaluations.EvaluateRequest, member=member, against=against)
     handle = leagues.open_league(root, league)
-    result = _job(handle, _params(Evaluate, member=member, against=against), detach,
-                  f"evaluate {member}")
+    result = _job(handle, params, detach, f"evaluate {member}")
     if detach:
         return
     if as_json:
         typer.echo(json.dumps(_evaluation_json(result), indent=2))
         return
     view = "defender success" if result.side == "defender" else "attacker success"
-    typer.echo(f"{result.member} ({result.side}) against {result.against}: {view}")
+    seeds = (f" on the evaluation seeds (seed {handle.config.evaluation.seed})"
+             if result.scripted else "")
+    typer.echo(f"{result.member} ({result.side}) against {result.against}{seeds}: {view}")
     for name, cell in result.opponents.items():
         rate = cell.counts.success_rate
         rate = rate if result.side == "defender" else 1 - rate
-        typer.echo(f"  {name:24s} {rate:6.1%}  of {cell.episodes} episodes")
+        typer.echo(f"  {name:24s} {rate:6.1%}  of {cell.episodes} episodes (capture "
+                   f"{cell.counts.capture}, timeout {cell.counts.timeout})")
     if result.ensemble is not None:
         mix = result.ensemble
         typer.echo(f"  mixture {mix.mixture_success:.1%} "
@@ -445,6 +464,7 @@ def _evaluation_json(result: evaluations.Evaluation) -> dict:
 
     return {
         "member": result.member, "side": result.side, "against": result.against,
+        "scripted": result.scripted,
         "opponents": {name: {"episodes": c.episodes, "defender_successes": c.successes,
                              **c.counts.as_dict()} for name, c in result.opponents.items()},
         "ensemble": asdict(result.ensemble) if result.ensemble else None,

@@ -10,7 +10,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from arboids.config_files import plain_value_problems
 
 from ..config import LeagueConfig
-from ..domain.jobs import Evaluate, Exploit, FillMatrix, JobParams, Name, RunPhases, read_params
+from ..domain.jobs import Exploit, FillMatrix, JobParams, Name, RunPhases, read_params
+from ..services.evaluations import EvaluateRequest
 from ..services.views import RowPublic
 
 
@@ -90,7 +91,7 @@ class MatrixJob(FillMatrix, _OnLeague):
     kind: Literal["matrix"]
 
 
-class EvaluateJob(Evaluate, _OnLeague):
+class EvaluateJob(EvaluateRequest, _OnLeague):
     kind: Literal["evaluate"]
 
 
@@ -102,8 +103,9 @@ JobCreate = Annotated[StartJob | ResumeJob | MatrixJob | EvaluateJob | ExploitJo
                       Field(discriminator="kind")]
 
 
-class EvaluationCreate(Evaluate, _OnLeague):
-    """Evaluate one member against the pool or a named ensemble (runs as a job)."""
+class EvaluationCreate(EvaluateRequest, _OnLeague):
+    """Evaluate one member against the pool or a named ensemble, or a defender against one
+    scripted attacker on the league's evaluation seeds (runs as a job)."""
 
 
 def job_params(body: _OnLeague) -> JobParams:

@@ -22,7 +22,7 @@ from fastapi.templating import Jinja2Templates
 from jinja2 import Environment, FileSystemLoader
 
 from .. import curves
-from ..champion import champion
+from ..champion import champion, champion_name
 from ..config import NAME_PATTERN
 from ..errors import LeagueError, field_errors, summary
 from ..services import ensembles, episodes, evaluations, jobs, leagues, matrix, pool, ratings
@@ -151,7 +151,8 @@ def ratings_page(request: Request, league: Name, settings: SettingsDep):
     view = ratings.nash(handle)
     return _render(request, "ratings.html", {
         "league": league, "page": "ratings",
-        "ratings": ratings_public(ratings.ratings(handle), view), "left_out": view.left_out,
+        "ratings": ratings_public(ratings.ratings(handle), view, champion_name(handle)),
+        "left_out": view.left_out,
     })
 
 

@@ -21,6 +21,24 @@ RUNNERS = ("local", "ray")  # a process on the host that queued it, or a Ray job
 
 Name = Annotated[str, Field(pattern=NAME_PATTERN, examples=["quick"])]
 
+# What an evaluation plays against: "pool", an ensemble's name, or a scripted attacker written as
+# `arboids.envs.scripted.parse_spec` reads it, KIND or KIND:NAME=VALUE,NAME=LOW..HIGH
+# (docs/zoo.md). Numbers are plain decimals of bounded length, so each one is finite. Which
+# kinds and parameters exist is the simulator's table, which this layer does not load: the
+# requests of the CLI and the API name them (`services.evaluations.EvaluateRequest`), and the
+# worker checks a stored row's again before it plays.
+SCRIPTED_SEPARATOR = ":"
+_NUMBER = r"-?[0-9]{1,9}(?:\.[0-9]{1,9})?"
+SPEC_VALUE = rf"{_NUMBER}(?:\.\.{_NUMBER})?"  # a fixed value, or LOW..HIGH drawn per episode
+_PARAMETER = rf"[a-z][a-z_]{{0,31}}={SPEC_VALUE}"
+AGAINST_PATTERN = (rf"^[a-z0-9][a-z0-9_-]{{0,63}}"
+                   rf"(?::(?:{_PARAMETER}(?:,{_PARAMETER}){{0,15}})?)?$")
+MAX_AGAINST_CHARS = 256
+AGAINST_HELP = ('"pool", an ensemble name, or a scripted attacker: KIND or '
+                'KIND:NAME=VALUE,NAME=LOW..HIGH (docs/zoo.md). A bare name is the league\'s '
+                'ensemble where it has one by that name, else the scripted attacker; KIND: is '
+                'always the scripted attacker.')
+
 
 class _Params(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -41,11 +59,18 @@ class FillMatrix(_Params):
 
 
 class Evaluate(_Params):
-    """Evaluate one member against the pool or a named ensemble, then re-rate."""
+    """Evaluate one member against the pool or a named ensemble, then re-rate; or a defender
+    against one scripted attacker on the league's evaluation seeds."""
 
     kind: Literal["evaluate"] = "evaluate"
     member: Name
-    against: Name = Field("pool", description='"pool" or an ensemble name.')
+    against: str = Field("pool", pattern=AGAINST_PATTERN, max_length=MAX_AGAINST_CHARS,
+                         description=AGAINST_HELP)
+
+
+def names_scripted(against: str) -> bool:
+    """Whether `against` can only be a scripted attacker (KIND: with or without parameters)."""
+    return SCRIPTED_SEPARATOR in against
 
 
 class Exploit(_Params):

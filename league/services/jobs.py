@@ -53,7 +53,7 @@ from ..lock import Holder, hand_over, league_lock, release_job
 from ..storage import repository
 from ..storage.models import Job
 from . import Progress
-from .ensembles import get_ensemble
+from .evaluations import check_evaluation
 from .leagues import LeagueHandle, list_leagues, open_league
 from .pool import get_member
 
@@ -108,9 +108,7 @@ def _check_params(league: LeagueHandle, params: JobParams) -> None:
     """Refuse now, not in the worker, what names something the league does not have."""
     match params:
         case Evaluate(member=member, against=against):
-            get_member(league, member)
-            if against != "pool":
-                get_ensemble(league, against)
+            check_evaluation(league, member, against)
         case Exploit(defender=defender):
             if get_member(league, defender).side != "defender":
                 raise LeagueError(f"{defender!r} is not a defender: the exploit probe needs a defender")
@@ -219,7 +217,8 @@ def _run(league: LeagueHandle, params: JobParams, report: Progress):
             return played
         case Evaluate(member=member, against=against):
             result = evaluate(league, member, against, report)
-            update_ratings(league)  # its matches are evaluation matches like any other
+            if not result.scripted:  # a scripted attacker's episodes are stored nowhere
+                update_ratings(league)  # its matches are evaluation matches like any other
             return result
         case Exploit(defender=defender, steps=steps):
             from ..phases import run_exploit

@@ -60,6 +60,10 @@ class RatingPublic(BaseModel):
     sigma: float
     ordinal: float = Field(description="Conservative score mu - 3 sigma (the sort key).")
     updated_at: datetime
+    champion: bool = Field(False, description=(
+        "Whether this is the league's champion defender (`arboids league champion`): the best "
+        "worst case over APF, the gauntlet and the matrix, not the top of the board. At most "
+        "one row; none before a defender snapshot is evaluated."))
 
 
 class NashPublic(BaseModel):
@@ -122,10 +126,13 @@ class EnsemblePublic(BaseModel):
 # --- conversions from what the services return ----------------------------------------------
 
 
-def ratings_public(boards: dict[str, list], view: ratings.NashView | None) -> RatingsPublic:
-    """`boards` as from `ratings.ratings`; `view` from `ratings.nash` (or None)."""
+def ratings_public(boards: dict[str, list], view: ratings.NashView | None,
+                   champion: str | None = None) -> RatingsPublic:
+    """`boards` as from `ratings.ratings`; `view` from `ratings.nash` (or None); `champion` the
+    champion defender's name (`champion.champion`), marked on its row."""
     rows = {role: [RatingPublic(member=m.name, role=r.role, mu=r.mu, sigma=r.sigma,
-                                ordinal=r.mu - 3 * r.sigma, updated_at=r.updated_at)
+                                ordinal=r.mu - 3 * r.sigma, updated_at=r.updated_at,
+                                champion=r.role == "defender" and m.name == champion)
                    for r, m in pairs] for role, pairs in boards.items()}
     nash = None
     if view is not None and view.result is not None:

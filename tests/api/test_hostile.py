@@ -72,6 +72,9 @@ HOSTILE_JOBS = [
 HOSTILE_EVALUATIONS = [
     '{"member": NaN}', '{"member": "\\ud800"}', '{"member": "boids", "against": 1e400}',
     '{"member": "boids", "league": "../etc"}', '{"member": ["boids"]}', "{}", "[]", "",
+    '{"member": "boids", "against": "weave:amplitude=\\ud800"}',
+    '{"member": "boids", "against": "weave:amplitude=1%s"}' % ("0" * 400),
+    '{"member": "boids", "against": "weave:amplitude=1e400"}',
 ]
 
 

@@ -172,3 +172,129 @@ def test_starting_a_league_leaves_the_training_stack_to_its_worker(tmp_path):
     answer = json.loads(output.stdout.splitlines()[-1])
     os.killpg(answer["pid"], signal.SIGKILL)
     assert (answer["status"], answer["heavy"]) == (202, [])
+
+
+def _rate_with_a_champion(league) -> None:
+    """Two learned defenders rated from matches written straight into the rows (nothing plays):
+    defender-top wins every episode of the matrix, defender-steady three in four; on the
+    evaluation seeds defender-top falls to 50% against the gauntlet and defender-steady holds
+    80%. The champion, the best worst case, is defender-steady, second on the board."""
+    from arboids.league import curves
+    from arboids.league.services import ratings
+    from arboids.league.storage import repository
+
+    from arboids.stats import OutcomeCounts
+
+    with league.sessions.begin() as session:
+        ids = {m.name: m.id for m in repository.list_members(session=session,
+                                                             league_id=league.league_id)}
+        for name in ("defender-top", "defender-steady"):
+            ids[name] = repository.add_member(session=session, league_id=league.league_id,
+                                              name=name, side="defender", kind="sac", phase=0).id
+        for defender, wins in (("boids", 4), ("defender-top", 16), ("defender-steady", 12)):
+            repository.record_match(
+                session=session, defender_id=ids[defender], attacker_id=ids["apf"], seed=0,
+                counts=OutcomeCounts(episodes=16, capture=wins, timeout=0, breach=16 - wins,
+                                     collision=0, passed=0))
+    ratings.update_ratings(league)
+    rows = [{"phase": 0, "side": "defender", "member": member, "phase_steps": 10,
+             "league_steps": 10, "against": against, "opponent": opponent, "episodes": 10,
+             "defender_success": success, "attacker_success": 1 - success,
+             "capture": round(10 * success), "timeout": 0, "breach": 10 - round(10 * success),
+             "collision": 0, "passed": 0}
+            for member, against, opponent, success in (
+                ("defender-top", "scripted", "apf", 1.0), ("defender-top", "gauntlet", "g", 0.5),
+                ("defender-steady", "scripted", "apf", 0.9),
+                ("defender-steady", "gauntlet", "g", 0.8))]
+    curves.append_rows(league.directory / curves.EVALUATIONS_FILE, curves.EVALUATION_COLUMNS, rows)
+
+
+@pytest.mark.parametrize("league", ["sqlite", "postgresql"], indirect=True)
+def test_the_ratings_mark_the_champion_defender(client, league):
+    _rate_with_a_champion(league)
+    for nash in ("false", "true"):
+        ratings = client.get("/ratings", params={"nash": nash}).json()
+        assert [(r["member"], r["champion"]) for r in ratings["defender"]] == [
+            ("defender-top", False), ("defender-steady", True), ("boids", False)]
+        assert [(r["member"], r["champion"]) for r in ratings["attacker"]] == [("apf", False)]
+    (league.directory / "evaluations.csv").unlink()  # rated, but no snapshot evaluated
+    ratings = client.get("/ratings").json()
+    assert ratings["defender"] and not any(r["champion"] for r in ratings["defender"])
+    row = client.get("/openapi.json").json()["components"]["schemas"]["RatingPublic"]
+    assert "champion" in row["properties"] and "champion" not in row.get("required", [])
+
+
+ZOO_SPEC = "orbit:radius=22,cone=0.5..0.9"
+
+
+def test_the_openapi_pattern_names_every_scripted_attacker_and_its_parameters(client):
+    from arboids.envs.scripted import SCRIPTED
+
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    for name in ("EvaluationCreate", "EvaluateJob"):
+        against = schemas[name]["properties"]["against"]
+        assert against["maxLength"] == 256 and against["default"] == "pool"
+        for kind, policy in SCRIPTED.items():
+            assert (f"{kind}:" in against["pattern"]) == (policy.side == "attacker")
+            assert all(parameter in against["pattern"] for parameter in policy.params)
+
+
+@pytest.mark.parametrize("league", ["sqlite", "postgresql"], indirect=True)
+@pytest.mark.parametrize("path, kind", [("/evaluations", {}), ("/jobs", {"kind": "evaluate"})])
+@pytest.mark.parametrize("against, message", [
+    ("fly:speed=2", "'fly' is not a scripted attacker"),
+    ("boids:", "'boids' is not a scripted attacker"),
+    ("weave:speed=2", "weave has no parameter 'speed'"),
+    ("weave:amplitude=2..1", "low <= high"),
+    ("weave:amplitude=nan", "finite number"),
+    ("weave:amplitude=1e3", "plain decimal numbers"),
+    ("weave:amplitude=0.9;rm", "NAME=NUMBER or NAME=LOW..HIGH"),
+])
+def test_a_bad_zoo_spec_is_a_422_naming_against(client, auth, league, path, kind, against,
+                                               message):
+    response = client.post(path, json={**kind, "member": "boids", "against": against},
+                           headers=auth)
+    assert response.status_code == 422, response.json()
+    assert "against" in response.json()["message"] and message in response.json()["message"]
+    assert jobs.list_jobs(league) == []
+
+
+@pytest.mark.parametrize("league", ["sqlite", "postgresql"], indirect=True)
+def test_a_zoo_spec_the_league_cannot_play_is_refused_before_any_job(client, auth, league):
+    response = client.post("/evaluations", json={"member": "apf", "against": "weave"},
+                           headers=auth)
+    assert response.status_code == 400
+    assert "a scripted attacker plays defenders" in response.json()["detail"]
+    response = client.post("/evaluations", json={"member": "boids", "against": "fly"},
+                           headers=auth)
+    assert response.status_code == 404 and "no ensemble 'fly'" in response.json()["detail"]
+    assert jobs.list_jobs(league) == []
+
+
+@pytest.mark.slow  # starts a process
+@pytest.mark.parametrize("league", ["sqlite", "postgresql"], indirect=True)
+@pytest.mark.parametrize("against", [ZOO_SPEC, "apf"])
+def test_a_zoo_spec_is_queued_as_an_evaluation(client, auth, league, idle_jobs, against):
+    response = client.post("/evaluations", json={"member": "boids", "against": against},
+                           headers=auth)
+    assert response.status_code == 202, response.json()
+    assert response.json()["params"] == {"member": "boids", "against": against}
+    [job] = jobs.list_jobs(league)
+    assert (job.kind, job.params) == ("evaluate", {"member": "boids", "against": against})
+
+
+@pytest.mark.slow  # starts a process
+def test_a_zoo_evaluation_job_reports_its_cell_and_stores_nothing(client, auth, league):
+    response = client.post("/evaluations", json={"member": "boids", "against": "weave:"},
+                           headers=auth)
+    assert response.status_code == 202, response.json()
+    job_id = response.json()["id"]
+    deadline = time.monotonic() + 180
+    while (job := client.get(f"/jobs/{job_id}").json())["status"] in ("queued", "running"):
+        assert time.monotonic() < deadline, job
+        time.sleep(0.5)
+    assert (job["status"], job["progress"]) == ("succeeded", 1.0), job
+    episodes = league.config.evaluation.snapshot_episodes
+    assert "boids vs weave: " in job["log_tail"] and f"of {episodes} (capture " in job["log_tail"]
+    assert client.get("/matrix").json()["cells"] == []
+    assert client.get("/ratings").json()["defender"] == []

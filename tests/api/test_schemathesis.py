@@ -34,6 +34,14 @@ CASES = [(f"{method.upper()} {path}", mode) for path, item in DOCUMENT["paths"].
 # (snapshot_every <= env_steps, agility low <= high, ...). Everywhere else valid data is taken:
 # a name the league lacks is a 404 and one taken a 409, which schemathesis accepts.
 STATE_DEPENDENT = {"POST /jobs"}
+# Elsewhere a rule JSON Schema cannot state is excused alone: a 422 that names it.
+UNSTATED_RULES = {"POST /evaluations": "low <= high"}  # a scripted attacker's parameter range
+
+
+def _refused_by_an_unstated_rule(label: str, response) -> bool:
+    rule = UNSTATED_RULES.get(label)
+    return (rule is not None and response.status_code == 422
+            and rule in response.json().get("message", ""))
 
 
 @pytest.mark.parametrize("league", ["sqlite", "postgresql"], indirect=True)
@@ -52,8 +60,9 @@ def test_the_api_answers_as_its_openapi_document_says(app, auth, idle_jobs, labe
         started = time.monotonic()
         response = case.call(headers=auth)
         took = time.monotonic() - started
+        excused = label in STATE_DEPENDENT or _refused_by_an_unstated_rule(label, response)
         case.validate_response(response, headers=auth, excluded_checks=[
-            positive_data_acceptance] if label in STATE_DEPENDENT else None)
+            positive_data_acceptance] if excused else None)
         assert took < REQUEST_BUDGET_S, f"{label} took {took:.1f} s: {case.body!r}"
 
     answers()

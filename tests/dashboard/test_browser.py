@@ -74,6 +74,9 @@ def test_leaderboards_and_nash_view_equal_the_api(browser, base_url):
             f"{r['mu']:.2f} ± {r['sigma']:.2f}" for r in api[role]]
         assert _text(browser, f"{table} [data-field=ordinal]") == [
             f"{r['ordinal']:.2f}" for r in api[role]]
+        if role == "defender":
+            assert _text(browser, f"{table} [data-field=champion]") == [
+                "champion" if r["champion"] else "" for r in api[role]]
         mixture, scores = api["nash"][f"{role}_mixture"], api["nash"][f"{role}_scores"]
         assert _text(browser, f"#nash-{role} tbody td:first-child") == list(mixture)
         assert _text(browser, f"#nash-{role} [data-field=weight]") == [

@@ -182,3 +182,21 @@ def test_the_league_page_names_its_champion(client, demo):
     paragraph = re.search(r'<p id="champion">.*?</p>', client.get("/ui/demo").text, re.S).group(0)
     assert best.member in paragraph and best.worst_opponent in paragraph
     assert f"{100 * best.worst:.1f}%" in paragraph
+
+
+def test_the_ratings_page_marks_the_champion_defender(client, demo):
+    from arboids.league.champion import champion
+
+    best = champion(demo)
+    page = client.get("/ui/demo/ratings").text
+    board = re.search(r'<table class="data leaderboard" id="leaderboard-defender">.*?</table>',
+                      page, re.S).group(0)
+    marked = re.findall(r'<tr data-member="([^"]+)" data-champion="true">', board)
+    assert marked == [best.member]
+    row = re.search(rf'<tr data-member="{best.member}".*?</tr>', board, re.S).group(0)
+    assert re.search(r'<td data-field="champion"><span[^>]*>champion</span></td>', row)
+    assert board.count(">champion</span>") == 1
+    attackers = re.search(r'id="leaderboard-attacker">.*?</table>', page, re.S).group(0)
+    assert "data-champion" not in attackers and 'data-field="champion"' not in attackers
+    tiny = client.get("/ui/tiny/ratings").text  # nothing evaluated: no champion, no error
+    assert "data-champion" not in tiny and ">champion</span>" not in tiny

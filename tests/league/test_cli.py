@@ -51,11 +51,20 @@ def test_ensembles_are_created_and_shown_with_normalised_weights(root):
     (["ensemble", "show", "nothing"], "no ensemble 'nothing'"),
     (["pool", "--league", "../other"], "invalid league name"),
     (["evaluate", "ghost"], "no member 'ghost'"),
+    (["evaluate", "boids", "--against", "fly"], "no ensemble 'fly'"),
+    (["evaluate", "boids", "--against", "fly:speed=2"], "'fly' is not a scripted attacker"),
+    (["evaluate", "boids", "--against", "boids:"], "'boids' is not a scripted attacker"),
+    (["evaluate", "boids", "--against", "weave:speed=2"], "weave has no parameter 'speed'"),
+    (["evaluate", "boids", "--against", "weave:amplitude=2..1"], "low <= high"),
+    (["evaluate", "boids", "--against", "weave:amplitude=1e3"], "plain decimal numbers"),
+    (["evaluate", "boids", "--against", "Weave"], "is not \"pool\", an ensemble name"),
+    (["evaluate", "apf", "--against", "weave"], "a scripted attacker plays defenders"),
 ])
 def test_refusals_exit_2_with_a_message(root, args, message):
     result = _run(root, *args)
     assert result.exit_code == 2
     assert message in result.output
+    assert len(result.output.strip().splitlines()) == 1, result.output  # one line, no traceback
 
 
 def test_an_unloadable_snapshot_is_not_imported(root, tmp_path):
@@ -144,3 +153,141 @@ def test_the_champion_is_the_best_worst_case_not_the_newest(root):
 def test_a_league_without_evaluated_defenders_has_no_champion(root):
     result = _run(root, "champion")
     assert result.exit_code == 2 and "no evaluated defender snapshot" in result.output
+
+
+def _rate(root, league: str = "alpha") -> None:
+    """Two learned defenders and an attacker, their matrix played and rated, without playing:
+    defender-top beats both attackers every time, defender-steady three times in four. On the
+    evaluation seeds defender-top falls to 50% against the gauntlet and defender-steady holds
+    80%, so the champion (the best worst case) is defender-steady, second on the board."""
+    from arboids.league import curves
+    from arboids.league.services import ratings
+    from arboids.league.storage import repository
+
+    from arboids.stats import OutcomeCounts
+
+    handle = leagues.open_league(root, league)
+    with handle.sessions.begin() as session:
+        ids = {m.name: m.id for m in repository.list_members(session=session,
+                                                             league_id=handle.league_id)}
+        for name, side, kind in (("defender-top", "defender", "sac"),
+                                 ("defender-steady", "defender", "sac"),
+                                 ("attacker-x", "attacker", "attacker_sac")):
+            ids[name] = repository.add_member(session=session, league_id=handle.league_id,
+                                              name=name, side=side, kind=kind, phase=0).id
+        for defender, wins in (("boids", 4), ("defender-top", 16), ("defender-steady", 12)):
+            for attacker in ("apf", "attacker-x"):
+                repository.record_match(
+                    session=session, defender_id=ids[defender], attacker_id=ids[attacker],
+                    seed=0, counts=OutcomeCounts(episodes=16, capture=wins, timeout=0,
+                                                 breach=16 - wins, collision=0, passed=0))
+    ratings.update_ratings(handle)
+
+    def row(member: str, against: str, opponent: str, success: float) -> dict:
+        return {"phase": 0, "side": "defender", "member": member, "phase_steps": 10,
+                "league_steps": 10, "against": against, "opponent": opponent, "episodes": 10,
+                "defender_success": success, "attacker_success": 1 - success,
+                "capture": int(10 * success), "timeout": 0, "breach": 10 - int(10 * success),
+                "collision": 0, "passed": 0}
+
+    curves.append_rows(handle.directory / curves.EVALUATIONS_FILE, curves.EVALUATION_COLUMNS, [
+        row("defender-top", "scripted", "apf", 1.0), row("defender-top", "gauntlet", "g", 0.5),
+        row("defender-steady", "scripted", "apf", 0.9),
+        row("defender-steady", "gauntlet", "g", 0.8)])
+
+
+def test_the_ratings_mark_the_champion_not_the_top_of_the_board(root):
+    result = _run(root, "ratings", "--json")
+    assert result.exit_code == 0, result.output
+    assert not json.loads(result.output)["defender"]  # nothing rated, nothing evaluated yet
+    _rate(root)
+    public = json.loads(_run(root, "ratings", "--json").output)
+    board = [(r["member"], r["champion"]) for r in public["defender"]]
+    assert board == [("defender-top", False), ("defender-steady", True), ("boids", False)]
+    assert not any(r["champion"] for r in public["attacker"])
+    assert {"member", "role", "mu", "sigma", "ordinal", "updated_at"} <= public["defender"][0].keys()
+    lines = _run(root, "ratings").output.splitlines()
+    marked = [line for line in lines if "champion" in line]
+    assert len(marked) == 1 and "defender-steady" in marked[0], lines
+    assert json.loads(_run(root, "champion", "--json").output)["member"] == "defender-steady"
+
+
+def test_a_rated_league_without_evaluations_marks_no_champion(root):
+    _rate(root)
+    (root / "alpha" / "evaluations.csv").unlink()
+    result = _run(root, "ratings", "--json")
+    assert result.exit_code == 0, result.output
+    public = json.loads(result.output)
+    assert public["defender"] and not any(r["champion"] for r in public["defender"])
+    assert "champion" not in _run(root, "ratings").output
+
+
+def test_the_exported_champion_is_a_snapshot_arboids_export_takes(root, tmp_path):
+    from arboids.league import curves
+    from arboids.policies.kinds import module_spec
+    from arboids.policies.snapshot import save_snapshot
+
+    from arboids.cli import app as arboids_app
+
+    config = {"hidden": 16}
+    module = module_spec("sac", config, inference_only=False).build()
+    source = save_snapshot(module, "sac", config, tmp_path / "mine")
+    assert _run(root, "import", str(source), "--name", "defender-mine").exit_code == 0
+    curves.append_rows(root / "alpha" / curves.EVALUATIONS_FILE, curves.EVALUATION_COLUMNS, [{
+        "phase": 0, "side": "defender", "member": "defender-mine", "phase_steps": 0,
+        "league_steps": 0, "against": "scripted", "opponent": "apf", "episodes": 10,
+        "defender_success": 0.9, "attacker_success": 0.1, "capture": 9, "timeout": 0,
+        "breach": 1, "collision": 0, "passed": 0}])
+    exported = tmp_path / "champion"
+    result = _run(root, "champion", "--export", str(exported))
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in exported.iterdir()) == ["meta.json", "module.pt"]
+    actor = tmp_path / "actor"
+    result = runner.invoke(arboids_app, ["export", str(exported), str(actor)])
+    assert result.exit_code == 0, result.output
+    assert (actor / "module.pt").stat().st_size < (exported / "module.pt").stat().st_size
+
+
+@pytest.fixture
+def zoo_root(tmp_path):
+    """A league whose evaluation seeds play 12 episodes, 5 at a time."""
+    config = {"name": "zoo", "root": str(tmp_path / "leagues"),
+              "phases": [{"side": "defender", "env_steps": 10}],
+              "evaluation": {"snapshot_episodes": 12, "batch": 5, "seed": 7}}
+    path = tmp_path / "zoo.yaml"
+    path.write_text(yaml.safe_dump(config))
+    assert runner.invoke(app, ["init", str(path)]).exit_code == 0
+    yield tmp_path / "leagues"
+    leagues.close_databases()
+
+
+def test_a_defender_is_evaluated_against_a_zoo_spec_on_the_evaluation_seeds(zoo_root):
+    from arboids.envs.rollout import count_outcomes, play
+    from arboids.envs.scripted import ScriptedController
+
+    spec = "weave:amplitude=0.9,wavelength=8..12"
+    result = _run(zoo_root, "evaluate", "boids", "--against", spec, "--json")
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout[result.stdout.index("{"):])
+    assert (report["member"], report["side"], report["against"], report["scripted"]) == (
+        "boids", "defender", spec, True)
+    cell = report["opponents"][spec]
+    assert cell["episodes"] == 12
+    assert cell["defender_successes"] == cell["capture"] + cell["timeout"]
+    assert cell["capture"] + cell["timeout"] + cell["breach"] + cell["collision"] \
+        + cell["passed"] == 12
+    # The episodes every snapshot plays against APF and the gauntlet: the seed, count and batch
+    # of `evaluation`, on the league's env.
+    handle = leagues.open_league(zoo_root, "zoo")
+    expected = count_outcomes(play(
+        handle.config.env, ScriptedController("boids"),
+        ScriptedController("weave", {"amplitude": 0.9, "wavelength": (8.0, 12.0)}), 12, 7, 5))
+    assert {k: cell[k] for k in ("capture", "timeout", "breach", "collision", "passed")} == {
+        k: getattr(expected, k) for k in ("capture", "timeout", "breach", "collision", "passed")}
+    # Stored nowhere: the matrix and the ratings are as they were.
+    assert json.loads(_run(zoo_root, "matrix", "--json").output)["cells"] == []
+    assert json.loads(_run(zoo_root, "ratings", "--json").output)["defender"] == []
+    table = _run(zoo_root, "evaluate", "boids", "--against", "weave:")
+    assert table.exit_code == 0, table.output
+    assert "boids (defender) against weave on the evaluation seeds (seed 7)" in table.output
+    assert "of 12 episodes (capture" in table.output

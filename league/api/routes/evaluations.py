@@ -11,6 +11,7 @@ router = APIRouter(tags=["evaluations"])
 @router.post("/evaluations", response_model=JobPublic, status_code=status.HTTP_202_ACCEPTED,
              dependencies=[TokenRequired], responses=POST_ERRORS)
 def create_evaluation(body: EvaluationCreate, settings: SettingsDep) -> JobPublic:
-    """Evaluate a member against the pool or an ensemble, as a background job."""
+    """Evaluate a member against the pool or an ensemble, or a defender against one scripted
+    attacker on the league's evaluation seeds, as a background job."""
     league = leagues.open_league(settings.root, body.league)
     return job_public(league.name, jobs.submit_job(league, job_params(body)))
