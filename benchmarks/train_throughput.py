@@ -4,9 +4,7 @@ Default mode: the engine against a plain PyTorch SAC loop on the same settings (
 their update rates shows what RLlib's machinery costs):
     rllib  `algo.train()` iterations: batched env runner, flat replay, RLlib's SAC Learner
     torch  a CleanRL-style loop: the batched core (envs_per_runner rows), the module's own
-           forward passes, one backward pass (critics + actor + alpha), Polyak targets; it
-           runs each update in turn, so with `runners.update_threads: 2` the ratio also holds
-           the engine's gain from its two update threads
+           forward passes, one backward pass (critics + actor + alpha), Polyak targets
 `--end-to-end`: the engine's env steps per second against the old path (the last commit before
 the batched engine, run from `git archive` in a subprocess), with the split of the engine's
 time per env step (policy forward, opponent inference, simulator, learner) and the
@@ -17,8 +15,8 @@ Each measurement first fills a batch of replay (untimed), then runs for `--secon
 medians (the speedup: the median of the rounds' ratios), so that a shared host's drift in speed
 falls on both alike.
 `--learner-only --learners 1,2`: the learner's own update rate (as in the learner-only limit)
-with each number of learners (`runners.learners`; more than one runs the update on one thread
-each), alternated `--repeats` times, with the medians and the ratio to the first.
+with each number of learners (`runners.learners`; more than one runs the eager update),
+alternated `--repeats` times, with the medians and the ratio to the first.
 `--profile`: where the learner's update spends its time. The learner-only loop runs under
 `torch.profiler` for `--seconds` (after a warm-up, which also compiles a compiled learner), and
 the top operations by their own CPU time are printed, with the number of updates to divide by.
@@ -105,9 +103,9 @@ def learner_updates(algo, cfg: TrainConfig, seconds: float) -> int:
 
 
 def with_learners(cfg: TrainConfig, learners: int) -> TrainConfig:
-    """`cfg` with `learners` learners; several run the eager update on one thread each (the
-    compiled step takes Adam's step inside its graph, so it has no gradients to average)."""
-    update = {"learners": learners} | ({"update_threads": 1, "compile": False} if learners > 1 else {})
+    """`cfg` with `learners` learners; several run the eager update (the compiled step takes
+    Adam's step inside its graph, so it has no gradients to average)."""
+    update = {"learners": learners} | ({"compile": False} if learners > 1 else {})
     return cfg.model_copy(update={"runners": cfg.runners.model_copy(update=update)})
 
 
@@ -320,7 +318,6 @@ def main() -> None:
         report = learner_only_rates(cfg, learners, args.seconds, args.repeats)
         report["settings"] = {"config": str(args.config), "batch_size": cfg.sac.batch_size,
                               "hidden": cfg.model.hidden, "compile": cfg.runners.compile,
-                              "update_threads_with_one_learner": cfg.runners.update_threads,
                               "seconds": args.seconds, "repeats": args.repeats}
         print(json.dumps(report) if args.json else json.dumps(report, indent=2))
         return
@@ -328,7 +325,7 @@ def main() -> None:
                 "batch_size": cfg.sac.batch_size, "updates_per_step": cfg.sac.updates_per_step,
                 "n_defenders": cfg.env.n_defenders, "envs_per_runner": cfg.runners.envs_per_runner,
                 "rollout_fragment_length": cfg.runners.rollout_fragment_length,
-                "update_threads": cfg.runners.update_threads, "compile": cfg.runners.compile,
+                "compile": cfg.runners.compile,
                 "seconds": args.seconds, "torch_threads": torch.get_num_threads()}
     rounds = []
     for _ in range(args.repeats if args.end_to_end else 1):

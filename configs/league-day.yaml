@@ -71,6 +71,8 @@ training:
   curriculum: {enabled: false}
   # 50 episodes at once: an iteration is then exactly 1,000 env steps, so that the phases and
   # snapshots end where they say (a league refuses lengths that are not whole iterations).
-  runners: {envs_per_runner: 50, rollout_fragment_length: 1}
+  # Compiled: the SAC step ran 2x as fast end to end as eager on the 2-core box
+  # (docs/benchmarks.md), which pays back the first compile within the first phase.
+  runners: {envs_per_runner: 50, rollout_fragment_length: 1, compile: true}
 init:
   defender: pretrained:arboids-zoo

@@ -17,6 +17,7 @@ training:
   model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
           theta_init: 0.5, theta_min: 0.2, critic_layer_norm: true}
   curriculum: {enabled: false}
-  runners: {envs_per_runner: 50, rollout_fragment_length: 1}
+  # Compiled: 2x eager's env steps per second (docs/benchmarks.md), after the first compile.
+  runners: {envs_per_runner: 50, rollout_fragment_length: 1, compile: true}
 init:
   defender: pretrained:arboids-zoo

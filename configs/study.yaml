@@ -42,12 +42,8 @@ checkpoint_every_steps: 25000
 runners:
   envs_per_runner: 64
   rollout_fragment_length: 1
-  # One thread per update, so that each trial reserves one CPU and two trials share the 2-core
-  # box: twice the runs at once, where two threads would make one run 1.1-1.4x faster. The
-  # arithmetic is the same either way (docs/benchmarks.md).
-  update_threads: 1
-  # Compiled (torch.compile, the whole SAC step as one graph; docs/training.md). The eager
-  # studies of 2026-12-15 in docs/results.md ran without it (compile: false); "Engine learning
-  # checks" there repeats ARBoids with it, so that learning per env step is compared across
-  # the switch.
+  # Each trial reserves one CPU, so two trials share the 2-core box. Compiled (torch.compile,
+  # the whole SAC step as one graph; docs/training.md). The eager studies of 2026-12-15 in
+  # docs/results.md ran without it (compile: false); "Engine learning checks" there repeats
+  # ARBoids with it, so that learning per env step is compared across the switch.
   compile: true

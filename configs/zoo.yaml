@@ -41,8 +41,7 @@ checkpoint_every_steps: 25000
 runners:
   envs_per_runner: 64
   rollout_fragment_length: 1
-  # The whole SAC step compiled (torch.compile) into one graph, on one thread: 4.0x the old
-  # path end to end on the last host measured (docs/benchmarks.md); the first compile on a
-  # machine takes a few minutes. Learning per env step across the switch: docs/results.md.
-  update_threads: 1
+  # The whole SAC step compiled (torch.compile) into one graph: 4.0x the old path end to end
+  # on the last host measured (docs/benchmarks.md); the first compile on a machine takes a few
+  # minutes. Learning per env step across the switch: docs/results.md.
   compile: true

@@ -57,7 +57,6 @@ CRITICS = ("qf_encoder", "qf")  # the twin critics' encoder and head, both stack
 FEATURES = "features"  # the scaled observation (`networks`)
 NEXT_FEATURES = "next_features"  # the scaled next observation
 OBSERVED = "observed"  # the twin critics' embedding of the observation
-RESAMPLED = "resampled_action"  # the action the actor's loss scores
 
 
 class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
@@ -144,73 +143,46 @@ class SACModule(TorchRLModule, InferenceOnlyAPI, QNetAPI, TargetNetworkAPI):
     def _forward_train(self, batch: dict, **kwargs) -> dict:
         return self.training_outputs(batch, self.training_inputs(batch))
 
-    def training_outputs(self, batch: dict, inputs: dict) -> dict:
-        """What SAC's losses read (`forward_train`'s outputs), from `training_inputs`."""
-        out = self.critic_values(batch, inputs)
-        out.update(self.target_values(batch, inputs, self.next_sample(batch, inputs)))
-        out.update(self.actor_sample(batch, inputs))
-        out["q_curr"] = self.actor_value(batch, out[RESAMPLED], out[OBSERVED])
-        return out
-
-    # ---- the parts of SAC's update ----------------------------------------------------------
-    # The critics' loss reads `critic_values` and `target_values` (of `next_sample`), the
-    # actor's loss `actor_sample` and `actor_value`; the two share no gradient, so the learner
-    # may run them in turn or on two threads (`LeagueSACLearner`), with the same arithmetic.
     def training_noise(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
         """The Gaussian's draws of one update, at the observations and at the next observations,
-        drawn in this order (so that what an update draws does not depend on which part runs
-        first)."""
+        in this order: drawn apart from the rest, so that a compiled update (whose graph holds
+        no draws) draws what the eager one draws."""
         gaussian = self.gaussian()
         return gaussian.noise(batch[Columns.OBS]), gaussian.noise(batch[Columns.NEXT_OBS])
 
     def training_inputs(self, batch: dict, noise: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict:
-        """What the parts of one update read besides the batch, made first: the Gaussian's
-        draws (`training_noise`, drawn here if None) and both observations' scaled features."""
+        """What one update reads besides the batch, made first: the Gaussian's draws
+        (`training_noise`, drawn here if None) and both observations' scaled features."""
         obs, next_obs = batch[Columns.OBS], batch[Columns.NEXT_OBS]
         noise, next_noise = self.training_noise(batch) if noise is None else noise
         return {"noise": noise, "next_noise": next_noise,
                 FEATURES: self.features(obs), NEXT_FEATURES: self.features(next_obs)}
 
-    def critic_values(self, batch: dict, inputs: dict) -> dict:
-        """Both critics' values of the stored actions, and their embedding of the observations."""
-        obs = batch[Columns.OBS]
-        observed = self.qf_encoder.observe(inputs[FEATURES])
+    def training_outputs(self, batch: dict, inputs: dict) -> dict:
+        """What SAC's losses read (`forward_train`'s outputs), from `training_inputs`: both
+        critics' values of the stored actions; the target critics' value of an action sampled
+        at the next observations, and its log-probability; an action sampled at the
+        observations, its log-probability and the critics' (smaller) value of it."""
+        obs, next_obs = batch[Columns.OBS], batch[Columns.NEXT_OBS]
+        observed = self.qf_encoder.observe(inputs[FEATURES])  # computed once, read twice
         values = self.qf(self.qf_encoder.decide(observed, self.critic_action(obs, batch[Columns.ACTIONS])))
-        return {**dict(zip((QF_PREDS, QF_TWIN_PREDS), values.squeeze(-1))), OBSERVED: observed}
-
-    @torch.no_grad()
-    def next_sample(self, batch: dict, inputs: dict) -> dict:
-        """An action sampled at the next observations, with its log-probability: all that the
-        critics' target reads of the actor's weights."""
-        action, logp = self.policy(batch[Columns.NEXT_OBS], sample=True, explore=False,
-                                   features=inputs[NEXT_FEATURES], noise=inputs["next_noise"])
-        return {Columns.ACTIONS: action, "logp": logp}
-
-    @torch.no_grad()
-    def target_values(self, batch: dict, inputs: dict, next_sample: dict) -> dict:
-        """The target critics' value of `next_sample`'s action, with its log-probability."""
-        next_obs = batch[Columns.NEXT_OBS]
-        action = self.critic_action(next_obs, next_sample[Columns.ACTIONS])
-        q_next = self.forward_target({Columns.OBS: next_obs, Columns.ACTIONS: action,
-                                      FEATURES: inputs[NEXT_FEATURES]})
-        return {"q_target_next": q_next, "logp_next_resampled": next_sample["logp"]}
-
-    def actor_sample(self, batch: dict, inputs: dict) -> dict:
-        """An action sampled at the observations, and its log-probability (the actor's and the
-        temperature's losses)."""
-        action, logp = self.policy(batch[Columns.OBS], sample=True, explore=False,
-                                   features=inputs[FEATURES], noise=inputs["noise"])
-        return {RESAMPLED: action, "logp_resampled": logp}
-
-    def actor_value(self, batch: dict, action: torch.Tensor, observed: torch.Tensor) -> torch.Tensor:
-        """The critics' (smaller) value of the actor's `action`, given their embedding of the
-        observations (`critic_values`). The actor's loss needs dQ/d(action) but must not move
-        the critics, so their weights are constants here (`networks.constant_weights`) and the
-        embedding is data."""
-        obs = batch[Columns.OBS]
+        out = dict(zip((QF_PREDS, QF_TWIN_PREDS), values.squeeze(-1)))
+        with torch.no_grad():  # the critics' target
+            action, out["logp_next_resampled"] = self.policy(
+                next_obs, sample=True, explore=False, features=inputs[NEXT_FEATURES],
+                noise=inputs["next_noise"])
+            out["q_target_next"] = self.forward_target({
+                Columns.OBS: next_obs, Columns.ACTIONS: self.critic_action(next_obs, action),
+                FEATURES: inputs[NEXT_FEATURES]})
+        action, out["logp_resampled"] = self.policy(obs, sample=True, explore=False,
+                                                    features=inputs[FEATURES], noise=inputs["noise"])
+        # The actor's loss needs dQ/d(action) but must not move the critics, so their weights
+        # are constants here (`networks.constant_weights`) and their embedding is data.
         with constant_weights():
-            return self.compute_q_values({Columns.OBS: obs, Columns.ACTIONS: self.critic_action(obs, action),
-                                          OBSERVED: observed.detach()})
+            out["q_curr"] = self.compute_q_values({Columns.OBS: obs,
+                                                   Columns.ACTIONS: self.critic_action(obs, action),
+                                                   OBSERVED: observed.detach()})
+        return out
 
     # ---- critics and target networks --------------------------------------------------------
     def _min_q(self, encoder: nn.Module, head: nn.Module, batch: dict) -> torch.Tensor:

@@ -17,7 +17,7 @@ CONFIGS = Path(__file__).parents[1] / "configs"
 PHASES = [{"side": "defender", "env_steps": 10}]
 LOOSE = [("env", "agility"), ("env", "n_defenders"),
          ("training", "seed"), ("training.sac", "batch_size"), ("training.sac", "actor_lr"),
-         ("training.runners", "update_threads")]
+         ("training.runners", "learners")]
 TOO_BIG = [("training.model", "hidden", 2147483647), ("training.sac", "batch_size", 10**9),
            ("training.sac", "buffer_size", 2147483647)]
 

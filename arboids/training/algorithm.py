@@ -26,18 +26,16 @@ episodes at once and hands back flat transitions.
   (`algo.seconds`), for the throughput benchmark;
 - with `sac.eval_polyak`, a Polyak average of the learner's weights, moved after every
   iteration (`step`), which `policy_module` deploys in place of the raw weights.
-The learner is RLlib's `SACTorchLearner`, made cheaper per update (`LeagueSACLearner`; every
-change keeps SAC's arithmetic, and the benchmark's ratio shows what each bought): the twin
-critics are one stacked network with one optimizer; one backward pass per update instead of
-one per optimizer; a loss without the stock loss's per-step diagnostics; one finiteness check
-per step instead of one per parameter; fused Adam; the soft target update as one fused lerp
-after every step, for the trained module only. ARBoids' theta adapter may get its own
-optimizer (`sac.theta_lr`, `sac.theta_delay_steps`). The learner runs on a GPU when
-`runners.device` says so (`learner_device`), and takes all the updates of one sample in one
-call, as one minibatch that it splits into SAC batches (`update_learner`). With
-`runners.compile` the whole SAC step is one compiled graph (`compiled_step.CompiledSACStep`,
-`configure_compiler`). With `runners.learners` > 1 several learners (Ray actors) share every
-SAC batch and average their gradients (`average_over_learners`).
+The learner is RLlib's `SACTorchLearner` with one update of its own (`LeagueSACLearner`; it
+keeps SAC's arithmetic, and the benchmark's ratio shows what it bought): every SAC step is one
+function, `sac_step.sac_update` (forward passes, losses, one backward pass, torch's Adam, the
+soft target update as one fused lerp), run eagerly or, with `runners.compile`, compiled into
+one graph. The twin critics are one stacked network with one optimizer. ARBoids' theta adapter
+may get its own optimizer (`sac.theta_lr`, `sac.theta_delay_steps`). The learner runs on a
+GPU when `runners.device` says so (`learner_device`), and takes all the updates of one sample
+in one call, as one minibatch that it splits into SAC batches (`update_learner`). With
+`runners.learners` > 1 several learners (Ray actors) share every SAC batch and average their
+gradients inside the step (`sac_step.average_over_learners`).
 `get_state` / `set_state` add the counters, the replay and the averaged weights, and the env
 runner's state holds its episodes in flight and its generators, so a checkpoint written with
 `save_to_path` resumes the run exactly: step count, buffer, weights, optimizers, curriculum and
@@ -48,20 +46,15 @@ from __future__ import annotations
 
 import copy
 import logging
-import threading
 import time
 from collections.abc import Mapping
-from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Literal
 
 import numpy as np
 import torch
-import torch._dynamo.config as dynamo
-import torch._inductor.config as inductor
 from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.algorithms.sac.sac_learner import QF_LOSS_KEY, QF_PREDS, QF_TWIN_PREDS
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
-from ray.rllib.core import ALL_MODULES
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.learner.learner import POLICY_LOSS_KEY, Learner
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
@@ -79,21 +72,17 @@ from torch.nn import functional
 
 from arboids.envs.config import EnvConfig
 from arboids.policies.kinds import ROLES, module_spec
-from arboids.policies.sac import OBSERVED, RESAMPLED, SACModule
+from arboids.policies.sac import SACModule
 
-from .compiled_step import CompiledSACStep
 from .config import TrainingSettings, agility_range
 from .prior import clone_prior, deterministic_a_drl
 from .replay import FlatReplay, replay_rows
 from .runner import BatchedEnvRunner, runner_env_config
+from .sac_step import SACStep, configure_compiler
 
 Side = Literal["defender", "attacker"]
 logger = logging.getLogger(__name__)
 ATTACKER_KIND = "attacker_sac"
-# The optimizers the critics' half of a threaded update steps (the temperature's too, whose
-# gradient is ready once the actor's half is done: it balances the halves); the actor's half
-# steps the others.
-CRITICS_HALF_OPTIMIZERS = ("qf", "alpha")
 
 
 def learner_kind(settings: TrainingSettings, side: Side) -> str:
@@ -127,39 +116,6 @@ def polyak_update(average: Mapping[str, torch.Tensor], current: Mapping[str, tor
         torch._foreach_lerp_([a for a, _ in pairs], [c for _, c in pairs], 1.0 - polyak)
 
 
-def average_over_learners(grads: list[torch.Tensor]) -> None:
-    """In place, each gradient becomes its mean over the process group's learners: one
-    all-reduce of all of them flattened (gloo on a CPU costs ~0.6 ms per call whatever its size
-    at ours, docs/benchmarks.md, so one call rather than one per tensor)."""
-    flat = torch.cat([grad.reshape(-1) for grad in grads])
-    distributed.all_reduce(flat)
-    flat /= distributed.get_world_size()
-    for grad, mean in zip(grads, flat.split([grad.numel() for grad in grads])):
-        grad.copy_(mean.view_as(grad))
-
-
-def configure_compiler() -> None:
-    """Inductor's settings for `runners.compile`, process-wide.
-
-    - The C++ compiler is named `c++` (on Linux, gcc under its generic name) rather than `g++`.
-      For a compiler it recognises as gcc, inductor adds `-fno-tree-loop-vectorize`, and then
-      on an AVX-512 CPU every kernel that stores a bool mask (LeakyReLU's backward keeps one
-      per layer) ran about 15x slower than eager: ATen's mask-to-bool conversion relies on
-      gcc's loop vectoriser. On an AVX2-only CPU those stores are slow with or without the
-      flag, and the masks cost the update about 1% there (docs/benchmarks.md, its
-      2026-12-17 sections). `g++` stays the fallback where no `c++` exists.
-    - Random draws stay ATen's (`fallback_random`): the update draws exactly what the eager
-      update draws from the torch generator, so a run's draws do not depend on the switch, and
-      inductor's own scalar generator was slower than the rest of the kernel it sat in.
-    - dynamo traces `torch.autograd.grad` into the graph (`trace_autograd_ops`) rather than
-      breaking it there: the compiled SAC step differentiates its losses inside its one graph
-      (`compiled_step`).
-    """
-    inductor.cpp.cxx = (None, "c++", "g++")
-    inductor.fallback_random = True
-    dynamo.trace_autograd_ops = True
-
-
 class LeagueSACLearner(SACTorchLearner):
     def build(self) -> None:
         if self.training_settings().runners.compile:
@@ -167,7 +123,7 @@ class LeagueSACLearner(SACTorchLearner):
             logger.info("runners.compile: the first update compiles the SAC step (minutes the "
                         "first time on a machine, seconds once inductor's cache holds it)")
         super().build()
-        self._compiled_steps: dict[str, CompiledSACStep] = {}
+        self._steps: dict[str, SACStep] = {}
         self._update_calls = 0
         if self.data_parallel():
             # RLlib seeds every learner alike, so they start alike; the broadcast makes sure.
@@ -183,8 +139,8 @@ class LeagueSACLearner(SACTorchLearner):
 
     def _make_modules_ddp_if_necessary(self) -> None:
         """No DDP wrapper with several learners: it would stand between the learner and its
-        module, and average the gradients in buckets during the backward pass.
-        `compute_gradients` averages them itself, in one all-reduce after it."""
+        module, and average the gradients in buckets during the backward pass. The SAC step
+        averages them itself, in one all-reduce after it (`sac_step.average_over_learners`)."""
 
     def rl_module_is_compatible(self, module) -> bool:
         return isinstance(module, SACModule)
@@ -193,7 +149,8 @@ class LeagueSACLearner(SACTorchLearner):
         """SAC's Adam optimizers: "qf" (both twin critics: they are one stacked network, and
         Adam works per element, so one optimizer steps them exactly as two would), "policy" and
         "alpha", plus "theta" for ARBoids' adapter when `sac.theta_lr` or
-        `sac.theta_delay_steps` is set.
+        `sac.theta_delay_steps` is set. The SAC step moves their parameters and state itself
+        (`sac_step`); they hold the learning rates and the state a checkpoint keeps.
 
         Adam moves every parameter by about one learning rate per step whatever the gradient's
         size, so at the actor's rate theta runs to 0 or 1 within ~1k updates, on the sign of an
@@ -227,10 +184,8 @@ class LeagueSACLearner(SACTorchLearner):
                                     lr_or_lr_schedule=lr_or_schedule)
 
     def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
-        """SAC's losses, computed as RLlib's continuous SAC loss computes them, summed: the
-        critics' (`critic_loss`), the actor's and the temperature's (`actor_loss`). What it leaves
-        out is the stock loss's per-step diagnostics (TD errors, Q statistics: a dozen logged
-        tensors per step, ~1.5 ms of a ~10 ms update here)."""
+        """SAC's losses, summed (`sac_losses`), from RLlib's forward pass. The SAC step calls
+        `sac_losses` itself; this is RLlib's entry, for whoever computes the losses RLlib's way."""
         log_alpha = self.curr_log_alpha[module_id]
         critic_loss, actor_loss, alpha_loss = self.sac_losses(
             module_id, config, batch, fwd_out, log_alpha, self.anchor_weight(module_id) or None)
@@ -239,31 +194,27 @@ class LeagueSACLearner(SACTorchLearner):
 
     def sac_losses(self, module_id, config, batch, fwd_out, log_alpha: torch.Tensor,
                    anchor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(The critics' loss, the actor's, the temperature's), from the module's training
-        outputs, with log-alpha and the prior's anchor weight (None: no anchor) given."""
-        alpha = log_alpha.exp().detach()
-        critic_loss = self.critic_loss(config, batch, fwd_out, alpha)
-        actor_loss, alpha_loss = self.actor_loss(module_id, batch, fwd_out, alpha, log_alpha, anchor)
-        return critic_loss, actor_loss, alpha_loss
+        """(The critics' loss, the actor's, the temperature's), as RLlib's continuous SAC loss
+        computes them, from the module's training outputs, with log-alpha and the prior's anchor
+        weight (None: no anchor) given. What it leaves out is the stock loss's per-step
+        diagnostics (TD errors, Q statistics: a dozen logged tensors per step, ~1.5 ms of a
+        ~10 ms update here).
 
-    def critic_loss(self, config, batch, fwd_out, alpha: torch.Tensor) -> torch.Tensor:
-        """Both critics' Huber losses against the soft Bellman target (alpha detached)."""
+        The critics' loss is both critics' Huber losses against the soft Bellman target; the
+        actor's has the prior's anchor added when `anchor` is given; alpha enters both detached,
+        and the temperature's loss sees log-alpha only."""
+        alpha = log_alpha.exp().detach()
         q_next = fwd_out["q_target_next"] - alpha * fwd_out["logp_next_resampled"]
         target = (batch[Columns.REWARDS]
                   + config.gamma * (1.0 - batch[Columns.TERMINATEDS].float()) * q_next).detach()
-        return (functional.huber_loss(fwd_out[QF_PREDS], target)
-                + functional.huber_loss(fwd_out[QF_TWIN_PREDS], target))
-
-    def actor_loss(self, module_id, batch, fwd_out, alpha: torch.Tensor, log_alpha: torch.Tensor,
-                   anchor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(The actor's loss, alpha detached, plus the prior's anchor when its weight `anchor`
-        is not None; the temperature's loss on log-alpha.)"""
+        critic_loss = (functional.huber_loss(fwd_out[QF_PREDS], target)
+                       + functional.huber_loss(fwd_out[QF_TWIN_PREDS], target))
         logp = fwd_out["logp_resampled"]
         actor_loss = (alpha * logp - fwd_out["q_curr"]).mean()
         if anchor is not None:
             actor_loss = actor_loss + anchor * self.anchor_loss(module_id, batch, fwd_out["q_curr"])
         alpha_loss = -(log_alpha * (logp.detach() + self.target_entropy[module_id])).mean()
-        return actor_loss, alpha_loss
+        return critic_loss, actor_loss, alpha_loss
 
     def log_losses(self, module_id, critic_loss, actor_loss, alpha: torch.Tensor) -> None:
         """The actor's loss, the critics' summed loss and alpha (train.py's metrics.csv columns)."""
@@ -271,9 +222,10 @@ class LeagueSACLearner(SACTorchLearner):
                                "alpha_value": alpha[0]}, key=module_id, window=1)
 
     def _uncompiled_update(self, batch, **kwargs):
-        """One SAC step per `sac.batch_size` rows of `batch`, in order: the engine hands the
-        learner all the updates of one sample as one minibatch (`LeagueSAC.update_learner`), so
-        RLlib's per-minibatch bookkeeping runs once per sample instead of once per update."""
+        """One SAC step (`sac_step.SACStep`, compiled with `runners.compile`) per
+        `sac.batch_size` rows of `batch`, in order: the engine hands the learner all the updates
+        of one sample as one minibatch (`LeagueSAC.update_learner`), so RLlib's per-minibatch
+        bookkeeping runs once per sample instead of once per update."""
         training = self.training_settings()
         size = training.sac.batch_size // training.runners.learners
         if self.data_parallel():
@@ -282,11 +234,19 @@ class LeagueSACLearner(SACTorchLearner):
         if len(lengths) != 1 or lengths[0] % size:
             raise ValueError(f"the learner's batch ({lengths} rows per module) is not a whole "
                              f"number of {size}-row SAC batches")
-        for start in range(0, lengths[0], size):
-            result = self._sac_step({module_id: {key: value[start:start + size] for key, value
-                                                 in module_batch.items()}
-                                     for module_id, module_batch in batch.items()}, **kwargs)
-        return result
+        losses, finite = {}, []
+        for module_id, module_batch in batch.items():
+            if module_id not in self._steps:  # built at the first update: the optimizers exist
+                self._steps[module_id] = SACStep(self, module_id, compiled=training.runners.compile)
+            for start in range(0, lengths[0], size):
+                *parts, alpha, finite_step = self._steps[module_id](
+                    {key: value[start:start + size] for key, value in module_batch.items()})
+                finite.append(finite_step)
+            self.log_losses(module_id, parts[0], parts[1], alpha)
+            losses[module_id] = sum(parts)
+        if not torch.stack(finite).all():  # one host sync per call, not one per step
+            logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
+        return {}, losses, {}
 
     def _seed_draws(self, seed: int) -> None:
         """Seed this process's torch generator from (seed, rank, update call). RLlib seeds
@@ -297,100 +257,6 @@ class LeagueSACLearner(SACTorchLearner):
         sequence = np.random.SeedSequence([seed, distributed.get_rank(), self._update_calls])
         torch.manual_seed(int(sequence.generate_state(1, np.uint64)[0] >> 1))
         self._update_calls += 1
-
-    def _sac_step(self, batch, **kwargs):
-        """One SAC step on one minibatch. With `runners.compile` it is one compiled graph
-        (`_compiled_sac_step`). With `runners.update_threads: 2`, the update's two
-        halves run at once (`SACModule`'s parts): the critics' (their values, the next action
-        and its target value, the critics' loss and backward pass, their Adam step and the
-        target update) on this thread, the actor's (its sampled action and the critics' value
-        of it, the actor's and the temperature's losses and backward pass, the actor's Adam
-        steps) on a second one. Torch releases the GIL inside its kernels and backward passes,
-        so on two cores the halves overlap (docs/benchmarks.md).
-
-        The arithmetic is the sequential update's, bit for bit: the random draws and the
-        features are made first (`SACModule.training_inputs`); alpha is read once, before its
-        optimizer steps; the critics' embedding of the observations passes from the critics'
-        half to the actor's as data; the actor's weights step only once the critics' half has
-        sampled the next action with them, and the critics' (and the temperature) only once
-        the actor's half has finished its backward pass. Configurations this does not cover
-        (gradient clipping or logging, several modules) take RLlib's sequential update.
-        """
-        config = self.config.get_config_for_module(next(iter(batch)))
-        if self.training_settings().runners.compile:
-            return self._compiled_sac_step(batch, config)
-        if self.data_parallel():
-            # RLlib's step, less its DDP `no_sync` (there is no DDP wrapper here).
-            fwd_out = self.module.forward_train(batch)
-            loss_per_module = self.compute_losses(fwd_out=fwd_out, batch=batch)
-            self.apply_gradients(self.postprocess_gradients(self.compute_gradients(loss_per_module)))
-            return fwd_out, loss_per_module, {}
-        if (self.training_settings().runners.update_threads == 1 or len(batch) != 1
-                or config.grad_clip is not None or config.log_gradients):
-            return super()._uncompiled_update(batch, **kwargs)
-        (module_id, module_batch), = batch.items()
-        module = self.module[module_id].unwrapped()
-        for _, optimizer in self.get_optimizers_for_module(module_id):
-            optimizer.zero_grad(set_to_none=True)
-        inputs = module.training_inputs(module_batch)
-        log_alpha = self.curr_log_alpha[module_id]
-        alpha = log_alpha.exp().detach()
-        anchor = self.anchor_weight(module_id) or None
-        observed, actor_weights_read, critic_weights_free = Future(), threading.Event(), threading.Event()
-
-        def actor_half():
-            try:
-                out = module.actor_sample(module_batch, inputs)
-                out["q_curr"] = module.actor_value(module_batch, out[RESAMPLED], observed.result())
-                actor_loss, alpha_loss = self.actor_loss(module_id, module_batch, out, alpha, log_alpha,
-                                                         anchor)
-                (actor_loss + alpha_loss).backward()
-            finally:
-                critic_weights_free.set()
-            actor_weights_read.wait()
-            self.step_optimizers(module_id, [name for name, _ in self.get_optimizers_for_module(module_id)
-                                             if name not in CRITICS_HALF_OPTIMIZERS])
-            return out, actor_loss, alpha_loss
-
-        if not hasattr(self, "_actor_thread"):
-            self._actor_thread = ThreadPoolExecutor(1, thread_name_prefix="sac-actor-half")
-        actor_future = self._actor_thread.submit(actor_half)
-        try:
-            try:
-                critic_out = module.critic_values(module_batch, inputs)
-                observed.set_result(critic_out[OBSERVED])
-                next_sample = module.next_sample(module_batch, inputs)
-            except BaseException as error:
-                if not observed.done():
-                    observed.set_exception(error)
-                raise
-            finally:
-                actor_weights_read.set()
-            critic_out.update(module.target_values(module_batch, inputs, next_sample))
-            critic_loss = self.critic_loss(config, module_batch, critic_out, alpha)
-            critic_loss.backward()
-            critic_weights_free.wait()
-            self.step_optimizers(module_id, CRITICS_HALF_OPTIMIZERS)
-            self.update_targets(module_id)
-        finally:  # the other half is waited for in any case: it must not outlive this update
-            actor_out, actor_loss, alpha_loss = actor_future.result()
-        self.log_losses(module_id, critic_loss, actor_loss, alpha)
-        return ({module_id: {**critic_out, **actor_out}},
-                {module_id: critic_loss + actor_loss + alpha_loss}, {})
-
-    def _compiled_sac_step(self, batch, config):
-        """`_sac_step` as one compiled graph (`compiled_step.CompiledSACStep`), built at the
-        module's first step, once its optimizers exist."""
-        (module_id, module_batch), = batch.items()
-        if module_id not in self._compiled_steps:
-            if config.grad_clip is not None or config.log_gradients:
-                raise ValueError("runners.compile steps without gradient clipping or logging")
-            self._compiled_steps[module_id] = CompiledSACStep(self, module_id)
-        critic_loss, actor_loss, alpha_loss, alpha, finite = self._compiled_steps[module_id](module_batch)
-        if not finite:
-            logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
-        self.log_losses(module_id, critic_loss, actor_loss, alpha)
-        return {module_id: {}}, {module_id: critic_loss + actor_loss + alpha_loss}, {}
 
     def anchored(self, module_id: str) -> bool:
         """Whether the module's actor loss has the prior's anchor at some point of the run."""
@@ -424,23 +290,6 @@ class LeagueSACLearner(SACTorchLearner):
                 self.config.arboids_train_config["training"])
         return self._training_settings
 
-    def compute_gradients(self, loss_per_module, **kwargs):
-        """One backward pass of each module's total loss, where the stock learner runs one per
-        optimizer (four per module, the graph retained in between).
-
-        The SAC losses touch disjoint parameters (the critics' target is detached, `q_curr` is
-        built with the critics frozen, alpha enters the actor loss detached and the alpha loss
-        sees only log-alpha), so the summed loss gives every optimizer the same gradients.
-        """
-        for module_id in set(loss_per_module) - {ALL_MODULES}:
-            for _, optimizer in self.get_optimizers_for_module(module_id):
-                optimizer.zero_grad(set_to_none=True)
-            loss_per_module[module_id].backward()
-        grads = {pid: p.grad for pid, p in self._params.items() if p.grad is not None}
-        if self.data_parallel():
-            average_over_learners(list(grads.values()))
-        return grads
-
     # RLlib's learner state holds the modules and the optimizers but not SAC's log-alpha (a
     # learner attribute): without these two, every resume and every new league phase would
     # restart the entropy temperature at `initial_alpha`.
@@ -457,58 +306,9 @@ class LeagueSACLearner(SACTorchLearner):
             with torch.no_grad():  # in place: the alpha optimizer holds this very tensor
                 self.curr_log_alpha[module_id].fill_(value)
 
-    def apply_gradients(self, gradients_dict) -> None:
-        """The optimizer steps, then the soft target update, of every trained module.
-
-        (RLlib's torch learner would also run torch lr schedulers here; the engine sets none:
-        its schedules are RLlib's own, applied in `after_gradient_based_update`.)
-
-        Here rather than in `after_gradient_based_update` (the stock place), which runs once
-        per `update()` call: the engine hands the learner several minibatches per call, and
-        SAC's targets follow every gradient step.
-        """
-        for pid, grad in gradients_dict.items():
-            self._params[pid].grad = grad
-        for module_id in self._module_optimizers:
-            self.step_optimizers(module_id, [name for name, _ in self.get_optimizers_for_module(module_id)])
-        for module_id in self._target_pairs():
-            self.update_targets(module_id)
-
-    def step_optimizers(self, module_id, names) -> None:
-        """Step the module's optimizers `names` on the gradients their parameters hold.
-
-        As the stock learner does, non-finite gradients become finite first; but it tests each
-        parameter on its own (~50 checks and host syncs per step), here one norm per tensor
-        decides."""
-        optimizers = [self.get_optimizer(module_id, name) for name in names]
-        grads = [p.grad for optimizer in optimizers for group in optimizer.param_groups
-                 for p in group["params"] if p.grad is not None]
-        if grads and not torch.stack(torch._foreach_norm(grads)).isfinite().all():
-            logger.warning("non-finite gradients set to finite values (torch.nan_to_num)")
-            for grad in grads:
-                grad.nan_to_num_()
-        for optimizer in optimizers:
-            optimizer.step()
-
-    def update_targets(self, module_id) -> None:
-        """SAC's soft target update as one fused lerp: target <- target + tau (main - target)."""
-        main, target = self._target_pairs()[module_id]
-        with torch.no_grad():
-            torch._foreach_lerp_(target, main, self.config.get_config_for_module(module_id).tau)
-
-    def _target_pairs(self) -> dict[str, tuple[list, list]]:
-        if not hasattr(self, "_target_pair_cache"):
-            self._target_pair_cache = {}
-            for module_id in self.module.keys():
-                if self.should_module_be_updated(module_id):
-                    pairs = self.module[module_id].unwrapped().get_target_network_pairs()
-                    self._target_pair_cache[module_id] = (
-                        [p for main, _ in pairs for p in main.parameters()],
-                        [p for _, target in pairs for p in target.parameters()])
-        return self._target_pair_cache
-
     def after_gradient_based_update(self, *, timesteps) -> None:
-        # Learning-rate schedules only; the target update happens in `apply_gradients`.
+        # Learning-rate schedules only: SAC's targets follow every gradient step, so the SAC
+        # step updates them, where RLlib's would once per `update()` call.
         Learner.after_gradient_based_update(self, timesteps=timesteps)
         self._env_steps = timesteps.get(NUM_ENV_STEPS_SAMPLED_LIFETIME, 0)
 

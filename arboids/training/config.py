@@ -150,43 +150,36 @@ class RunnerSettings(_Section):
                                "an update ~10x slower under load (docs/benchmarks.md).")
     device: Literal["auto", "cpu", "cuda"] = Field(
         "auto", description="Where the learner runs: auto picks cuda when torch sees a GPU.")
-    update_threads: int = Field(2, ge=1, le=2, description="Threads of one SAC update: 2 runs its "
-                                          "critics' half and its actor's half at once, 1 in turn; "
-                                          "the arithmetic is the same, bit for bit "
-                                          "(docs/benchmarks.md). A study's trial reserves this "
-                                          "many CPUs.")
     learners: int = Field(1, ge=1, le=64, description="Learner processes (RLlib's data-parallel "
                           "learners, one CPU each): every SAC batch is split among them, each "
                           "differentiates its share, and their gradients are averaged before the "
                           "same Adam step on each, so the update is the one of a single learner. "
                           "1: the learner runs in the training process.")
-    compile: bool = Field(False, description="Compile the whole SAC step (forward passes, "
-                          "losses, gradients, Adam, target update) into one graph with "
-                          "torch.compile: on a CPU about 1.24x faster per update than compiling "
-                          "the forward pass alone, which was about 1.35x eager "
-                          "(docs/benchmarks.md), after a few minutes of compiling the first time "
-                          "on a machine (the compiled kernels are cached). The arithmetic is "
-                          "SAC's, rounded differently. Needs `update_threads: 1` and one learner.")
+    compile: bool = Field(False, description="Run the SAC step (forward passes, losses, "
+                          "gradients, Adam, target update) as one graph compiled with "
+                          "torch.compile rather than eagerly: at quick.yaml's sizes on the 2-core "
+                          "box 1.95x eager's env steps per second (docs/benchmarks.md), after a "
+                          "few minutes of compiling the first time on a machine (the compiled "
+                          "kernels are cached). The arithmetic is the same, rounded differently. "
+                          "Needs one learner.")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_update_threads(cls, value):
+        # A setting that was removed gets a message that says what to do, not pydantic's
+        # "Extra inputs are not permitted".
+        if isinstance(value, dict) and "update_threads" in value:
+            raise ValueError("update_threads is no longer a setting (the SAC update runs on one "
+                             "thread): delete it; runners.compile: true is the fast path")
+        return value
 
     @model_validator(mode="after")
-    def _compile_on_one_thread(self):
-        if self.compile and self.update_threads != 1:
-            raise ValueError("runners.compile runs the update on one thread (two threads of "
-                             "compiled code are slower, docs/benchmarks.md): set "
-                             "runners.update_threads: 1")
+    def _compile_one_learner(self):
         if self.compile and self.learners > 1:
             raise ValueError("runners.compile takes the whole SAC step, Adam's included, as one "
                              "graph, while several learners average their gradients between "
                              "the backward pass and Adam: set runners.compile: false or "
                              "runners.learners: 1")
-        return self
-
-    @model_validator(mode="after")
-    def _learners_on_one_thread(self):
-        if self.learners > 1 and self.update_threads != 1:
-            raise ValueError("runners.learners > 1 averages the gradients of one backward pass per "
-                             "learner, which the two-thread update does not have: set "
-                             "runners.update_threads: 1")
         return self
 
     @property

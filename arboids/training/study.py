@@ -157,10 +157,9 @@ def run_study(out: Path, plan: dict, concurrent: int | None = None) -> list[str]
     """Run the plan's trials on Tune (at most `concurrent` at once); returns one line per failure."""
     # log_to_driver off: each trial's own progress bar would interleave with the study's.
     connect_ray(num_cpus=os.cpu_count(), log_to_driver=False)
-    # A trial reserves a CPU per thread of its updates, so that Tune does not crowd the cores.
-    cpus = TrainConfig.model_validate(plan["config"]).runners.update_threads
+    # A trial reserves the one CPU its updates run on, so that Tune does not crowd the cores.
     trainable = tune.with_resources(
-        tune.with_parameters(run_trial, base=plan["config"], runs_dir=str(out / RUNS_DIR)), {"cpu": cpus})
+        tune.with_parameters(run_trial, base=plan["config"], runs_dir=str(out / RUNS_DIR)), {"cpu": 1})
     tuner = tune.Tuner(
         trainable,
         param_space={"defender": tune.grid_search(plan["defenders"]),

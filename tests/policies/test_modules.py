@@ -255,10 +255,10 @@ def test_constant_weights_hold_the_critics_still_in_this_thread_only():
 
 
 @pytest.mark.parametrize("kind", ["arboids", "rp", "sac", "attacker_sac"])
-def test_the_update_parts_give_forward_train_with_the_same_draws(kind):
-    """`forward_train` is its parts (critic values, next sample and target, actor sample and
-    value) put together, with the Gaussian's draws made first by `training_inputs`: the same
-    seed, the same outputs."""
+def test_forward_train_takes_its_draws_from_training_noise(kind):
+    """`forward_train` draws the Gaussian's noise first (`training_noise`), so an update that
+    draws it apart and passes it in (the SAC step, whose compiled graph holds no draws) gets the
+    same outputs from the same seed; other draws give other samples."""
     module = module_spec(kind, MODEL, 3).build()
     module.make_target_networks()
     obs = observations(kind, 3, batch=8)
@@ -267,11 +267,10 @@ def test_the_update_parts_give_forward_train_with_the_same_draws(kind):
     torch.manual_seed(5)
     whole = module.forward_train(batch)
     torch.manual_seed(5)
-    inputs = module.training_inputs(batch)
-    parts = module.critic_values(batch, inputs)
-    parts.update(module.target_values(batch, inputs, module.next_sample(batch, inputs)))
-    parts.update(module.actor_sample(batch, inputs))
-    parts["q_curr"] = module.actor_value(batch, parts["resampled_action"], parts["observed"])
+    noise = module.training_noise(batch)
+    parts = module.training_outputs(batch, module.training_inputs(batch, noise))
+    other = module.training_outputs(batch, module.training_inputs(batch, tuple(n + 1 for n in noise)))
+    assert not torch.equal(other["logp_resampled"], whole["logp_resampled"])
     assert whole.keys() == parts.keys()
     for key, value in whole.items():
         assert torch.equal(value, parts[key]), key

@@ -7,10 +7,11 @@ from arboids.envs.config import EnvConfig
 from arboids.policies.kinds import module_spec
 from arboids.policies.snapshot import save_snapshot
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.learner.utils import update_target_network
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
 from ray.rllib.utils.metrics import NUM_ENV_STEPS_SAMPLED_LIFETIME
 
-from arboids.training.algorithm import LeagueSACLearner, build_algorithm, build_config, learner_device
+from arboids.training.algorithm import build_algorithm, build_config, learner_device
 from arboids.training.config import TrainConfig
 
 TINY = {"total_steps": 4000, "model": {"hidden": 16},
@@ -82,8 +83,7 @@ def test_resume_is_exact(ray_local, tmp_path, learner):
     """A restored algorithm continues as the original did: same samples, same weights, same
     averaged weights (`sac.eval_polyak`); with the compiled learner, and with two learners
     (whose draws are seeded from the update count the checkpoint holds), too."""
-    runners = {"eager": {}, "compiled": {"compile": True, "update_threads": 1},
-               "two learners": {"learners": 2, "update_threads": 1}}[learner]
+    runners = {"eager": {}, "compiled": {"compile": True}, "two learners": {"learners": 2}}[learner]
     cfg = tiny(total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5},
                runners={**TINY["runners"], **runners})
     first = engine(cfg)
@@ -118,7 +118,7 @@ def test_two_learners_share_each_batch_and_take_the_same_averaged_step(ray_local
     """With `runners.learners: 2`, each learner differentiates its own half of every SAC
     batch. Only the averaged gradient keeps them alike: each learner ends with the same
     weights (and differs from where it started), and this process's copy mirrors them."""
-    cfg = tiny(runners={**TINY["runners"], "learners": 2, "update_threads": 1})
+    cfg = tiny(runners={**TINY["runners"], "learners": 2})
     algo = engine(cfg)
     try:
         start = weights(algo.learner_module())
@@ -168,11 +168,28 @@ def test_the_learner_runs_where_runners_device_says():
         assert auto.num_gpus_per_learner == 0
 
 
-def test_one_backward_pass_gives_each_optimizer_the_gradient_of_its_own_loss(ray_local):
-    """The summed loss's single backward pass equals each SAC loss differentiated alone with
-    respect to its own parameters (critics, actor, log-alpha)."""
+def written_out_losses(learner, cfg, rows, out, anchor: float = 0.0):
+    """SAC's three losses of the defender (critics, actor, temperature) written out from its
+    training outputs `out`, plus the prior's anchor term on the actor's when `anchor` > 0."""
     from torch.nn import functional
 
+    log_alpha = learner.curr_log_alpha["defender"]
+    alpha = log_alpha.exp().detach()
+    q_next = out["q_target_next"] - alpha * out["logp_next_resampled"]
+    target = (rows[Columns.REWARDS] + cfg.sac.gamma * (1 - rows[Columns.TERMINATEDS]) * q_next).detach()
+    critic = (functional.huber_loss(out["qf_preds"], target)
+              + functional.huber_loss(out["qf_twin_preds"], target))
+    actor = (alpha * out["logp_resampled"] - out["q_curr"]).mean()
+    if anchor:
+        actor = actor + anchor * learner.anchor_loss("defender", rows, out["q_curr"])
+    temperature = -(log_alpha * (out["logp_resampled"].detach() + cfg.sac.target_entropy)).mean()
+    return critic, actor, temperature
+
+
+def test_one_backward_pass_gives_each_optimizer_the_gradient_of_its_own_loss(ray_local):
+    """The gradient of the summed loss (`compute_loss_for_module`; one backward pass, as the
+    SAC step takes it) equals each SAC loss differentiated alone with respect to its own
+    parameters (critics, actor, log-alpha)."""
     cfg = tiny()
     algo = engine(cfg)
     try:
@@ -185,19 +202,15 @@ def test_one_backward_pass_gives_each_optimizer_the_gradient_of_its_own_loss(ray
             torch.manual_seed(3)  # the same resampled actions in both passes
             return learner.module.forward_train(batch)
 
-        losses = learner.compute_losses(fwd_out=forward(), batch=batch)
-        ours = {id(learner._params[pid]): grad.clone()
-                for pid, grad in learner.compute_gradients(losses).items()}
+        summed = learner.compute_losses(fwd_out=forward(), batch=batch)["defender"]
+        trained = [param for _, optimizer in learner.get_optimizers_for_module("defender")
+                   for group in optimizer.param_groups for param in group["params"]]
+        ours = {id(param): grad for param, grad in zip(trained, torch.autograd.grad(
+            summed, trained, allow_unused=True)) if grad is not None}
 
-        out, rows = forward()["defender"], batch["defender"]
         log_alpha = learner.curr_log_alpha["defender"]
-        alpha = log_alpha.exp().detach()
-        q_next = out["q_target_next"] - alpha * out["logp_next_resampled"]
-        target = (rows[Columns.REWARDS] + cfg.sac.gamma * (1 - rows[Columns.TERMINATEDS]) * q_next).detach()
-        critic = (functional.huber_loss(out["qf_preds"], target)
-                  + functional.huber_loss(out["qf_twin_preds"], target))
-        actor = (alpha * out["logp_resampled"] - out["q_curr"]).mean()
-        temperature = -(log_alpha * (out["logp_resampled"].detach() + cfg.sac.target_entropy)).mean()
+        critic, actor, temperature = written_out_losses(learner, cfg, batch["defender"],
+                                                        forward()["defender"])
         actor_params = [*module.pi_encoder.parameters(), *module.pi.parameters()]
         groups = [(critic, module.critic_parameters()), (actor, actor_params), (temperature, [log_alpha])]
         assert sum(len(params) for _, params in groups) == len(ours)  # every trained parameter once
@@ -207,40 +220,6 @@ def test_one_backward_pass_gives_each_optimizer_the_gradient_of_its_own_loss(ray
         assert all(grad.abs().sum() > 0 for grad in ours.values())
     finally:
         algo.stop()
-
-
-@pytest.mark.parametrize("side, sac", [("defender", {"theta_lr": 3e-5}), ("attacker", {})])
-def test_two_update_threads_give_the_sequential_update_bit_for_bit(ray_local, side, sac):
-    """`runners.update_threads: 2` runs each update's critics' and actor's halves at once; the
-    weights, the temperature, the optimizers' state and the averaged weights come out exactly
-    as with the halves in turn (RLlib's sequential update)."""
-    opponents = APF if side == "defender" else [{"name": "boids", "kind": "boids", "path": None}]
-    states = {}
-    for threads in (1, 2):
-        cfg = tiny(sac={**TINY["sac"], "eval_polyak": 0.5, **sac},
-                   runners={**TINY["runners"], "update_threads": threads})
-        torch.manual_seed(0)
-        algo = engine(cfg, side=side, opponents=opponents)
-        try:
-            algo.train()
-            algo.train()
-            learner = algo.learner_group._learner
-            assert hasattr(learner, "_actor_thread") == (threads == 2)  # the path taken
-            states[threads] = (algo.updates, weights(algo.learner_module()),
-                               weights(algo.policy_module()),
-                               float(learner.curr_log_alpha[side].detach()),
-                               {name: optimizer.state_dict()["state"]
-                                for name, optimizer in learner.get_optimizers_for_module(side)})
-        finally:
-            algo.stop()
-    (updates, learned, averaged, log_alpha, optimizers), threaded = states[1], states[2]
-    assert updates > 0 and threaded[0] == updates and threaded[3] == log_alpha
-    assert not changed(learned, threaded[1]) and not changed(averaged, threaded[2])
-    assert optimizers.keys() == threaded[4].keys()
-    for name, state in optimizers.items():
-        for index, moments in state.items():
-            for key, value in moments.items():
-                assert torch.equal(value, threaded[4][name][index][key]), (name, index, key)
 
 
 def learner_step(algo, rows: dict):
@@ -253,14 +232,36 @@ def learner_step(algo, rows: dict):
                               timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: algo.env_steps})
 
 
+def plain_sac_step(learner, cfg, rows: dict, anchor: float) -> None:
+    """SAC's step on `rows` written out with stock parts: the module's forward pass, the losses
+    (`written_out_losses`), each differentiated alone for its own optimizer (as RLlib's SAC
+    learner does), the learner's torch Adam optimizers, and RLlib's soft target update."""
+    module = learner.module["defender"]
+    critic, actor, temperature = written_out_losses(learner, cfg, rows, module.forward_train(rows), anchor)
+    loss_of = {"qf": critic, "policy": actor, "theta": actor, "alpha": temperature}
+    optimizers = learner.get_optimizers_for_module("defender")
+    for name, optimizer in optimizers:
+        params = [param for group in optimizer.param_groups for param in group["params"]]
+        for param, grad in zip(params, torch.autograd.grad(loss_of[name], params, retain_graph=True,
+                                                           allow_unused=True)):
+            param.grad = grad
+    for _, optimizer in optimizers:
+        optimizer.step()
+        optimizer.zero_grad(set_to_none=True)
+    for main, target in module.get_target_network_pairs():
+        update_target_network(main_net=main, target_net=target, tau=cfg.sac.tau)
+
+
+@pytest.mark.parametrize("compiled", [False, True], ids=["eager", "compiled"])
 @pytest.mark.parametrize("anchor", [0.0, 0.5])
-def test_the_compiled_step_takes_the_eager_steps(ray_local, anchor):
-    """`runners.compile`: the whole SAC step is one compiled graph (`CompiledSACStep`). From the
-    same weights and the same draws, three compiled steps and three eager ones (RLlib's
-    sequential update) end with the same weights, targets, log-alpha and Adam moments, up to
-    float rounding, with and without the prior's anchor."""
-    cfg = tiny(sac={**TINY["sac"], "warmup_steps": 10_000}, prior={"anchor_weight": anchor},
-               runners={**TINY["runners"], "compile": True, "update_threads": 1})
+def test_the_sac_step_takes_sacs_plain_steps(ray_local, compiled, anchor):
+    """The learner's SAC step (`sac_step.SACStep`; with `runners.compile` one compiled graph)
+    against SAC's step written out with stock parts (`plain_sac_step`). From the same weights
+    and the same draws, three steps of each end with the same weights, targets, log-alpha and
+    Adam moments, up to float rounding, with and without the prior's anchor (and theta's own
+    optimizer)."""
+    cfg = tiny(sac={**TINY["sac"], "warmup_steps": 10_000, "theta_lr": 3e-5},
+               prior={"anchor_weight": anchor}, runners={**TINY["runners"], "compile": compiled})
     algo = engine(cfg)
     try:
         algo.train()  # fills the replay; no update before the warm-up ends
@@ -268,11 +269,12 @@ def test_the_compiled_step_takes_the_eager_steps(ray_local, anchor):
         learner, module_id = algo.learner_group._learner, algo.side
         module, log_alpha = learner.module[module_id], learner.curr_log_alpha[module_id]
         optimizers = [optimizer for _, optimizer in learner.get_optimizers_for_module(module_id)]
+        assert len(optimizers) == 4  # theta's own optimizer too
         start, start_alpha = weights(module), float(log_alpha.detach())
         batches = [{k: torch.as_tensor(v) for k, v in algo.replay.sample(cfg.sac.batch_size).items()}
                    for _ in range(3)]
         results = {}
-        for name in ("compiled", "eager"):
+        for name in ("step", "plain"):
             module.load_state_dict(start)
             with torch.no_grad():
                 log_alpha.fill_(start_alpha)
@@ -280,26 +282,29 @@ def test_the_compiled_step_takes_the_eager_steps(ray_local, anchor):
                 optimizer.state.clear()
             torch.manual_seed(7)
             for batch in batches:
-                if name == "compiled":
-                    learner._sac_step({module_id: batch})
+                if name == "step":
+                    learner._uncompiled_update({module_id: batch})
                 else:
-                    super(LeagueSACLearner, learner)._uncompiled_update({module_id: batch})
-            moments = [state["exp_avg"].clone() for optimizer in optimizers
-                       for state in optimizer.state.values()]
-            results[name] = (weights(module), float(log_alpha.detach()), moments,
+                    plain_sac_step(learner, cfg, batch, anchor)
+            results[name] = (weights(module), float(log_alpha.detach()),
+                             [state["exp_avg"].clone() for optimizer in optimizers
+                              for state in optimizer.state.values()],
                              [float(state["step"]) for optimizer in optimizers
                               for state in optimizer.state.values()])
-        assert hasattr(learner._compiled_steps[module_id].graph, "_torchdynamo_orig_callable")
-        (compiled, alpha, moments, steps), (eager, eager_alpha, eager_moments, eager_steps) = (
-            results["compiled"], results["eager"])
-        assert changed(start, eager) and any(k.startswith("target_") and not torch.equal(
-            start[k], eager[k]) for k in start)
-        for key, value in eager.items():
-            torch.testing.assert_close(compiled[key], value, atol=2e-6, rtol=1e-4, msg=key)
-        assert alpha == pytest.approx(eager_alpha, abs=1e-6) and alpha != start_alpha
-        assert steps == eager_steps == [3.0] * len(steps)
-        for moment, eager_moment in zip(moments, eager_moments):
-            torch.testing.assert_close(moment, eager_moment, atol=1e-5, rtol=1e-3)
+        update = learner._steps[module_id].update
+        assert hasattr(update, "_torchdynamo_orig_callable") == compiled
+        (stepped, alpha, moments, steps), (plain, plain_alpha, plain_moments, plain_steps) = (
+            results["step"], results["plain"])
+        assert changed(start, plain) and any(k.startswith("target_") and not torch.equal(
+            start[k], plain[k]) for k in start)
+        # Eager, the same kernels in another order (a few float32 ulps); compiled, inductor's.
+        close = {"atol": 2e-6, "rtol": 1e-4} if compiled else {"atol": 5e-7, "rtol": 1e-6}
+        for key, value in plain.items():
+            torch.testing.assert_close(stepped[key], value, **close, msg=key)
+        assert alpha == pytest.approx(plain_alpha, abs=close["atol"]) and alpha != start_alpha
+        assert steps == plain_steps == [3.0] * len(steps)
+        for moment, plain_moment in zip(moments, plain_moments):
+            torch.testing.assert_close(moment, plain_moment, atol=1e-5, rtol=1e-3)
     finally:
         algo.stop()
 

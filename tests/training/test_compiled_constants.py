@@ -1,5 +1,6 @@
-"""`runners.compile`: the compiled SAC step keeps the Python values it was traced with (its
-guards are tensor-only), so it must refuse to run once any of them has changed.
+"""`runners.compile`: the compiled SAC step (`sac_step.SACStep`) keeps the Python values it was
+traced with (its guards are tensor-only), so it must refuse to run once any of them has
+changed; the eager step takes the new values.
 
 One learner, compiled once per process: every case changes one value (monkeypatch puts it
 back), and the step refuses before it draws or moves anything, so the cases share the learner
@@ -12,6 +13,8 @@ import pytest
 import torch
 from arboids.policies.networks import constant_weights
 
+from arboids.training.sac_step import StepConstants
+
 from .test_algorithm import TINY, engine, tiny
 
 
@@ -20,13 +23,13 @@ def compiled(ray_local):
     """(the learner, its module, a SAC batch), after one compiled step, with the prior's anchor
     on so that every value the graph reads is in play."""
     cfg = tiny(sac={**TINY["sac"], "warmup_steps": 10_000}, prior={"anchor_weight": 0.5},
-               runners={**TINY["runners"], "compile": True, "update_threads": 1})
+               runners={**TINY["runners"], "compile": True})
     algo = engine(cfg)
     try:
         algo.train()  # fills the replay; no update before the warm-up ends
         learner = algo.learner_group._learner
         batch = {k: torch.as_tensor(v) for k, v in algo.replay.sample(cfg.sac.batch_size).items()}
-        learner._sac_step({algo.side: batch})
+        learner._uncompiled_update({algo.side: batch})
         yield learner, learner.module[algo.side].unwrapped(), {algo.side: batch}
     finally:
         algo.stop()
@@ -83,7 +86,7 @@ def test_the_compiled_step_refuses_changed_constants(compiled, monkeypatch, name
     change, says = CHANGES[name]
     change(learner, module, monkeypatch)
     with pytest.raises(RuntimeError) as error:
-        learner._sac_step(batch)
+        learner._uncompiled_update(batch)
     assert str(error.value) == (f"{says} after the step was compiled; the compiled SAC step cannot "
                                 "follow it: rebuild the learner or set runners.compile: false")
 
@@ -91,12 +94,30 @@ def test_the_compiled_step_refuses_changed_constants(compiled, monkeypatch, name
 def test_the_compiled_step_refuses_its_constants_under_constant_weights(compiled):
     learner, _, batch = compiled
     with constant_weights(), pytest.raises(RuntimeError) as error:
-        learner._sac_step(batch)
+        learner._uncompiled_update(batch)
     assert str(error.value).startswith("constant_weights changed from False to True after the step")
 
 
 def test_the_compiled_step_runs_on_while_its_constants_hold(compiled):
     learner, module, batch = compiled
     before = {key: value.clone() for key, value in module.state_dict().items()}
-    learner._sac_step(batch)
+    learner._uncompiled_update(batch)
     assert any(not torch.equal(before[key], value) for key, value in module.state_dict().items())
+
+
+def test_the_eager_step_takes_changed_constants(ray_local, monkeypatch):
+    """The same change to the eager step: it rebuilds its lists and reads the new value."""
+    cfg = tiny(sac={**TINY["sac"], "warmup_steps": 10_000})
+    algo = engine(cfg)
+    try:
+        algo.train()
+        learner = algo.learner_group._learner
+        batch = {algo.side: {k: torch.as_tensor(v) for k, v in algo.replay.sample(16).items()}}
+        learner._uncompiled_update(batch)
+        step = learner._steps[algo.side]
+        assert not step.compiled and step.constants.tau == 0.005
+        monkeypatch.setattr(learner.config, "tau", 0.01)
+        learner._uncompiled_update(batch)
+        assert step.constants == StepConstants.of(learner, algo.side) and step.constants.tau == 0.01
+    finally:
+        algo.stop()

@@ -45,22 +45,26 @@ def test_curriculum_off_uses_the_env_agility():
     assert cfg.agility_range(0) == cfg.agility_range(10**6) == (2.0, 2.0)
 
 
-def test_compile_asks_for_one_update_thread_and_one_learner():
-    """The compiled step runs on one thread and takes Adam's step inside its graph; two update
-    threads or several learners (which average gradients before Adam) are refused, by name."""
-    assert TrainConfig.model_validate({"runners": {"compile": True, "update_threads": 1}}).runners.compile
-    with pytest.raises(ValidationError, match=r"runners\.compile .*runners\.update_threads: 1"):
-        TrainConfig.model_validate({"runners": {"compile": True}})
+def test_compile_asks_for_one_learner():
+    """The compiled step takes Adam's step inside its graph; several learners (which average
+    gradients before Adam) are refused, by name."""
+    assert TrainConfig.model_validate({"runners": {"compile": True}}).runners.compile
     with pytest.raises(ValidationError, match=r"runners\.compile: false or runners\.learners: 1"):
-        TrainConfig.model_validate({"runners": {"compile": True, "update_threads": 1, "learners": 2}})
+        TrainConfig.model_validate({"runners": {"compile": True, "learners": 2}})
 
 
-def test_several_learners_ask_for_one_update_thread_and_a_batch_they_split_evenly():
-    ok = TrainConfig.model_validate({"sac": {"batch_size": 256},
-                                     "runners": {"learners": 2, "update_threads": 1}})
+def test_update_threads_is_refused_with_what_to_do():
+    """The two-thread update is gone: a config that still sets it is told to delete the line."""
+    with pytest.raises(ValidationError) as error:
+        TrainConfig.model_validate({"runners": {"update_threads": 1}})
+    (only,) = error.value.errors(include_url=False)
+    assert only["loc"] == ("runners",)
+    assert "update_threads is no longer a setting" in only["msg"]
+    assert "delete it; runners.compile: true is the fast path" in only["msg"]
+
+
+def test_several_learners_ask_for_a_batch_they_split_evenly():
+    ok = TrainConfig.model_validate({"sac": {"batch_size": 256}, "runners": {"learners": 2}})
     assert ok.runners.learners == 2
-    with pytest.raises(ValidationError, match=r"runners\.learners > 1 .*update_threads: 1"):
-        TrainConfig.model_validate({"runners": {"learners": 2}})
     with pytest.raises(ValidationError, match=r"sac\.batch_size \(255\) must split evenly"):
-        TrainConfig.model_validate({"sac": {"batch_size": 255},
-                                    "runners": {"learners": 2, "update_threads": 1}})
+        TrainConfig.model_validate({"sac": {"batch_size": 255}, "runners": {"learners": 2}})

@@ -112,8 +112,7 @@ def test_a_study_directory_takes_new_steps_and_grids_but_not_another_config(tmp_
 
 
 def test_a_study_refuses_several_learners_per_trial():
-    base = TrainConfig(**{**CONFIG, "runners": {**CONFIG["runners"], "learners": 2,
-                                                 "update_threads": 1}})
+    base = TrainConfig(**{**CONFIG, "runners": {**CONFIG["runners"], "learners": 2}})
     with pytest.raises(ValueError, match=r"runners\.learners: 1"):
         plan_study(base, ["sac"], 1, None)
 
