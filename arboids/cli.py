@@ -38,36 +38,33 @@ def _parse_agilities(text: str) -> list[float]:
 
 
 def _controller(name: str, side: Literal["defender", "attacker"]):
-    """A scripted controller ('boids', 'apf', a zoo attacker such as 'weave' or
-    'weave:amplitude=0.9'), or a learned one from a snapshot / checkpoint directory."""
-    from arboids.envs.scripted import SCRIPTED, parse_spec
-    from arboids.policies.controllers import controller_for
+    """The controller of the player `name` stands for (`Member.named`, then `controller_for`): a
+    scripted one ('boids', 'apf', a zoo attacker such as 'weave' or 'weave:amplitude=0.9'), or a
+    learned one from a snapshot, checkpoint or run directory or a shipped `pretrained:NAME`."""
+    from arboids.envs.scripted import SCRIPTED
+    from arboids.policies.controllers import PRETRAINED, Member, policy_directory
 
-    kind = name.partition(":")[0]
-    if kind in SCRIPTED:
-        try:
-            kind, params = parse_spec(name)
-            return controller_for(kind, side=side, params=params)
-        except ValueError as err:
-            raise typer.BadParameter(f"--{side} {name!r}: {err}") from None
-    path = Path(name)
-    if not path.is_dir():
-        scripted = ", ".join(k for k, policy in SCRIPTED.items() if policy.side == side)
+    scripted = name.partition(":")[0] in SCRIPTED
+    if not scripted and not policy_directory(name).is_dir():
+        kinds = ", ".join(k for k, policy in SCRIPTED.items() if policy.side == side)
         raise typer.BadParameter(
-            f"--{side} {name!r} is neither a scripted {side} ({scripted}) "
-            "nor a snapshot or checkpoint directory"
+            f"--{side} {name!r} is neither a scripted {side} ({kinds}) "
+            f"nor a snapshot, checkpoint or run directory, nor a shipped {PRETRAINED}NAME"
         )
-    from arboids.policies.snapshot import load_controller
-
     try:
-        return load_controller(path, side)
+        return Member.named(name, side).controller(side)
     except Exception as err:  # a foreign or broken snapshot can fail in any way torch or json allow
-        raise typer.BadParameter(f"--{side} {name!r} is not a loadable snapshot: {err}") from None
+        if not scripted:
+            raise typer.BadParameter(f"--{side} {name!r} is not a loadable snapshot: {err}") from None
+        if isinstance(err, ValueError):  # bad parameters, or a scripted kind of the other side
+            raise typer.BadParameter(f"--{side} {name!r}: {err}") from None
+        raise
 
 
 @app.command()
 def evaluate(
-    defender: Annotated[str, typer.Option(help="'boids' or a snapshot/checkpoint directory.")] = "boids",
+    defender: Annotated[str, typer.Option(help="'boids', a snapshot, checkpoint or run directory, "
+                                          "or pretrained:NAME (policies/pretrained).")] = "boids",
     attacker: Annotated[str, typer.Option(help="'apf', a zoo attacker ('weave', "
                                           "'weave:amplitude=0.9,wavelength=8..12'; docs/zoo.md) "
                                           "or a snapshot directory.")] = "apf",

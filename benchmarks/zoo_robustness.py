@@ -22,20 +22,16 @@ from pathlib import Path
 
 from arboids.envs import EnvConfig
 from arboids.envs.rollout import count_outcomes, play
-from arboids.envs.scripted import ZOO, ScriptedController, parse_spec
-from arboids.league.config import InitConfig, load_league_config
-from arboids.policies.controllers import controller_for
-from arboids.policies.snapshot import read_meta, resolve_snapshot
+from arboids.envs.scripted import ZOO, ScriptedController
+from arboids.league.config import load_league_config
+from arboids.policies.controllers import Member
 
 ATTACKERS = ("apf", *ZOO)
 GAUNTLET_CONFIG = Path(__file__).parents[1] / "configs" / "league-day.yaml"
 
 
 def defender_controller(source: str):
-    if source == "boids":
-        return ScriptedController("boids")
-    directory = resolve_snapshot(InitConfig.path_of(source), "defender")
-    return controller_for(read_meta(directory)["kind"], directory, side="defender")
+    return Member.named(source, "defender").controller("defender")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.gauntlet:
         attackers |= {a.member_name: ScriptedController(a.kind, a.params)
                       for a in load_league_config(GAUNTLET_CONFIG).gauntlet}
-    attackers |= {spec: ScriptedController(*parse_spec(spec)) for spec in args.attacker}
+    attackers |= {spec: Member.named(spec, "attacker").controller("attacker") for spec in args.attacker}
     held_out = [name for name in attackers if name not in ATTACKERS]
     agilities = [float(value) for value in args.agility.split(",")]
     cells: dict[str, dict] = {}

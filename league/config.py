@@ -11,11 +11,11 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
 from arboids.envs.config import EnvConfig
+from arboids.policies.controllers import PRETRAINED, policy_directory
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -44,7 +44,6 @@ Side = Literal["defender", "attacker"]
 MAX_SEED = 2**30
 MAX_SNAPSHOT_EPISODES = 10_000  # played inside the training process at every snapshot
 MAX_PATH_LENGTH = 4096  # Linux's PATH_MAX
-PRETRAINED = "pretrained:"  # a start shipped with the package: pretrained:NAME
 
 
 def _valid_name(value: str) -> str:
@@ -148,12 +147,6 @@ def _valid_source(value: str) -> str:
     return value
 
 
-def shipped_policy(name: str) -> Path:
-    """The directory of the policy shipped as `pretrained:NAME`, wherever the package is
-    installed (its files are package data of arboids.policies)."""
-    return Path(str(resources.files("arboids.policies").joinpath("pretrained", name)))
-
-
 def _memory_database(url) -> bool:
     return (url.database in (None, "", ":memory:") or url.database.startswith("file::memory:")
             or url.query.get("mode") == "memory")
@@ -216,9 +209,7 @@ class InitConfig(_Section):
     @staticmethod
     def path_of(source: str) -> Path:
         """The directory a source that is not a member names."""
-        if source.startswith(PRETRAINED):
-            return shipped_policy(source.removeprefix(PRETRAINED))
-        return Path(source).expanduser()
+        return policy_directory(source)
 
 
 ParamValue = float | tuple[float, float]

@@ -1,5 +1,6 @@
 """`controller_for`: the one way to turn a pool member into a numpy controller; `Member`: what
-a task needs to know of a member to play it.
+a task needs to know of a member to play it, and `Member.named`: the member a name given by a
+user stands for ('boids', 'weave:amplitude=0.9', `pretrained:NAME` or a directory).
 
 Scripted kinds (`arboids.envs.scripted`) are built from their parameters; learned kinds are
 loaded from their snapshot or checkpoint directory (weights_only). torch and RLlib are imported
@@ -11,11 +12,28 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from arboids.envs.rollout import Controller
-from arboids.envs.scripted import SCRIPTED, ScriptedController
+from arboids.envs.scripted import SCRIPTED, ScriptedController, parse_spec
+
+PRETRAINED = "pretrained:"  # a policy shipped with the package: pretrained:NAME
+
+
+def shipped_policy(name: str) -> Path:
+    """The directory of the policy shipped as `pretrained:NAME`, wherever the package is
+    installed (its files are package data of arboids.policies)."""
+    return Path(str(resources.files("arboids.policies").joinpath("pretrained", name)))
+
+
+def policy_directory(source: str) -> Path:
+    """The directory a learned policy's name stands for: the shipped one for `pretrained:NAME`,
+    else the path itself (a snapshot, checkpoint or run directory)."""
+    if source.startswith(PRETRAINED):
+        return shipped_policy(source.removeprefix(PRETRAINED))
+    return Path(source).expanduser()
 
 
 def controller_for(kind: str, path: str | Path | None = None, *, side: str | None = None,
@@ -66,3 +84,19 @@ class Member:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Member:
         return cls(data["name"], data["kind"], data.get("path"), data.get("params"))
+
+    @classmethod
+    def named(cls, source: str, side: str) -> Member:
+        """The member `source` stands for, as `side`'s player, with `source` as its id: a scripted
+        kind with any parameters ('apf', 'weave:amplitude=0.9,wavelength=8..12'), or a learned
+        policy by its directory (`policy_directory`), of the kind its `side` snapshot's meta.json
+        names. Nothing is loaded: `controller(side)` checks the side and loads the weights.
+
+        Raises ValueError for bad parameters, FileNotFoundError where no snapshot is found."""
+        if source.partition(":")[0] in SCRIPTED:
+            kind, params = parse_spec(source)
+            return cls(source, kind, params=params)
+        from .snapshot import read_meta, resolve_snapshot
+
+        directory = resolve_snapshot(policy_directory(source), side)
+        return cls(source, read_meta(directory)["kind"], str(directory.resolve()))

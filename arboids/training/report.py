@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 from arboids.envs.config import EnvConfig  # noqa: E402
 from arboids.envs.rollout import count_outcomes, play  # noqa: E402
 from arboids.envs.scripted import ScriptedController  # noqa: E402
-from arboids.policies.snapshot import load_controller  # noqa: E402
+from arboids.policies.controllers import Member  # noqa: E402
 from arboids.stats import OutcomeCounts  # noqa: E402
 
 from .config import TrainConfig  # noqa: E402
@@ -356,7 +356,7 @@ def main() -> None:
         name, directory = _named(item, "--sweep") if "=" in item else (item, runs.get(item))
         if directory is None:
             raise SystemExit(f"--sweep {item}: no --run named {item!r}; give NAME=DIR")
-        swept[name] = load_controller(Path(directory))
+        swept[name] = Member.named(str(directory), "defender").controller("defender")
     if swept:
         controllers = {"Boids": ScriptedController("boids"), **swept}
         for title, sweep in (("L_agi (n = 3)", agility_sweep), ("n (L_agi = 2.0)", team_sweep)):

@@ -34,9 +34,9 @@ from ray.rllib.utils.metrics import LEARNER_RESULTS
 from tensorboardX import SummaryWriter
 from tqdm import tqdm
 
-from arboids.envs.scripted import SCRIPTED, parse_spec
+from arboids.policies.controllers import Member
 from arboids.policies.kinds import SIDES
-from arboids.policies.snapshot import CHECKPOINTS_DIR, read_meta, resolve_snapshot, save_snapshot
+from arboids.policies.snapshot import CHECKPOINTS_DIR, save_snapshot
 
 from ..library_logs import route_library_logs
 from ..ray_connect import connect_ray
@@ -57,17 +57,12 @@ LOSS_KEYS = ("qf_loss", "policy_loss", "alpha_value")
 def opponent_pool(cfg: TrainConfig) -> tuple[list[dict], dict]:
     """The frozen attackers of `cfg.opponents` and the ensemble sampling over their weights."""
     members = []
-    for name in cfg.opponents:
-        params: dict = {}
-        if name.partition(":")[0] in SCRIPTED:  # 'apf', a zoo attacker, 'weave:amplitude=0.9'
-            (kind, params), path = parse_spec(name), None
-        else:
-            directory = resolve_snapshot(Path(name).expanduser(), "attacker")
-            kind, path = read_meta(directory)["kind"], str(directory.resolve())
-        if SIDES[kind] != "attacker":
-            raise ValueError(f"opponent {name!r} is a {SIDES[kind]} policy; training opponents "
-                             "are attackers")
-        members.append({"name": name, "kind": kind, "path": path, "params": params})
+    for name in cfg.opponents:  # 'apf', a zoo attacker ('weave:amplitude=0.9'), a snapshot directory
+        member = Member.named(name, "attacker")
+        if SIDES[member.kind] != "attacker":
+            raise ValueError(f"opponent {name!r} is a {SIDES[member.kind]} policy; training "
+                             "opponents are attackers")
+        members.append(member.as_dict())
     return members, {"mode": "ensemble", "ensemble": dict(cfg.opponents)}
 
 

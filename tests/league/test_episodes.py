@@ -10,9 +10,10 @@ from arboids.envs import TargetDefenseEnv
 from arboids.envs.config import EnvConfig
 from arboids.envs.outcomes import OUTCOME_NAMES
 from arboids.envs.rollout import PARAMETER_STREAM, act, episode_params, play
-from arboids.league.config import LeagueConfig, shipped_policy
+from arboids.league.config import LeagueConfig
 from arboids.league.errors import LeagueError, NotFound
 from arboids.league.services import episodes, leagues, pool
+from arboids.policies.controllers import shipped_policy
 
 # Scripted pairings on seeds that end them in a breach, a capture and a timeout (of the league's
 # 20 s), and a learned defender against a zoo attacker with parameters of its own.

@@ -10,7 +10,7 @@ from arboids.envs import core
 from arboids.envs.config import EnvConfig
 from arboids.envs.rollout import play
 from arboids.envs.scripted import ScriptedController
-from arboids.policies.controllers import controller_for
+from arboids.policies.controllers import Member, controller_for, shipped_policy
 from arboids.policies.kinds import SIDES, module_spec
 from arboids.policies.snapshot import (
     META_FILE,
@@ -20,6 +20,9 @@ from arboids.policies.snapshot import (
     load_module,
     save_snapshot,
 )
+from typer.testing import CliRunner
+
+from arboids.cli import app
 
 MODEL = {"hidden": 32}
 
@@ -102,3 +105,31 @@ def test_the_shipped_arboids_defender_loads_weights_only_and_is_small():
     controller = controller_for("arboids", shipped)  # torch.load(weights_only=True) inside
     _, obs = core.reset(EnvConfig(), np.random.default_rng(1), 4)
     assert controller(obs.defender).shape == (4, 3, 2)
+
+
+def test_a_name_stands_for_a_scripted_member_or_a_learned_one_by_its_directory(tmp_path):
+    weave = Member.named("weave:amplitude=0.9,wavelength=8..12", "attacker")
+    assert (weave.kind, weave.path, dict(weave.params)) == ("weave", None,
+                                                             {"amplitude": 0.9, "wavelength": (8.0, 12.0)})
+    shipped = Member.named("pretrained:arboids-quick", "defender")
+    assert shipped.kind == "arboids" and Path(shipped.path) == shipped_policy("arboids-quick").resolve()
+    # A checkpoint directory stands for its `side` snapshot, whose meta.json names the kind.
+    save_snapshot(module_spec("attacker_sac", MODEL).build(), "attacker_sac", MODEL,
+                  tmp_path / "step_1" / "attacker")
+    frozen = Member.named(str(tmp_path / "step_1"), "attacker")
+    assert (frozen.member_id, frozen.kind) == (str(tmp_path / "step_1"), "attacker_sac")
+    assert frozen.path == str((tmp_path / "step_1" / "attacker").resolve())
+    _, obs = core.reset(EnvConfig(), np.random.default_rng(3), 4)
+    assert frozen.controller("attacker")(obs.attacker).shape == (4, 2)
+    with pytest.raises(FileNotFoundError):
+        Member.named(str(tmp_path / "step_1"), "defender")
+    with pytest.raises(ValueError, match="plays the defender side"):
+        shipped.controller("attacker")
+
+
+def test_the_cli_evaluates_a_shipped_policy_by_name():
+    result = CliRunner().invoke(app, ["evaluate", "--defender", "pretrained:arboids-quick",
+                                      "--agility", "2.0", "--episodes", "8", "--json"])
+    assert result.exit_code == 0, result.output
+    [row] = json.loads(result.stdout.strip().splitlines()[0])["results"]
+    assert row["episodes"] == 8 == row["capture"] + row["breach"] + row["collision"] + row["timeout"]
