@@ -21,6 +21,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    ValidationError,
     WithJsonSchema,
     field_validator,
     model_validator,
@@ -272,6 +273,12 @@ class LeagueConfig(_Section):
         default_factory=TrainingSettings, description="How each learner trains: the same "
         "typed section `arboids train` reads (seed, defender, model, sac, curriculum, "
         "runners). The league owns the env, the step budgets (phases) and the opponents.")
+    attacker_sac: dict[str, float | int | str | None] = Field(
+        default_factory=dict, max_length=32, description="`training.sac` values that differ "
+        "for the attacker learners (the main attacker and every exploiter). They start from "
+        "scratch where the defender often fine-tunes a trained start, and a fresh learner wants "
+        "a fresh learner's settings: e.g. {initial_alpha: 1.0, warmup_actions: uniform, "
+        "eval_polyak: 0.0} beside a defender's 0.01, policy and 0.95.")
 
     @field_validator("database_url")
     @classmethod
@@ -326,6 +333,23 @@ class LeagueConfig(_Section):
                         f"{runners.envs_per_runner * runners.rollout_fragment_length}); use a "
                         f"multiple of {iteration}")
         return problems
+
+    @model_validator(mode="after")
+    def _attacker_sac_is_sac(self):
+        try:  # an unknown key or a bad value fails here, at load
+            self.training_for("attacker")
+        except ValidationError as error:
+            problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+            raise ValueError(f"attacker_sac: {problems}") from None
+        return self
+
+    def training_for(self, side: Side) -> TrainingSettings:
+        """How the learner of `side` trains: `training`, with `attacker_sac` for attackers."""
+        if side == "defender" or not self.attacker_sac:
+            return self.training
+        sac = type(self.training.sac).model_validate({**self.training.sac.model_dump(),
+                                                      **self.attacker_sac})
+        return self.training.model_copy(update={"sac": sac})
 
     def sampling_for(self, side: Side) -> SamplingConfig:
         """How the learner of `side` draws its opponents."""

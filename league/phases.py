@@ -95,7 +95,8 @@ def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict]
     from arboids.training.algorithm import build_algorithm
 
     config = league.config
-    settings = config.training.model_copy(update={"seed": config.training.seed + seed_offset})
+    settings = config.training_for(side)
+    settings = settings.model_copy(update={"seed": settings.seed + seed_offset})
     sampling = config.sampling_for(side)
     mode = mode or sampling.mode
     ensemble = None

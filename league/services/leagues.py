@@ -88,7 +88,8 @@ def create_league(config: LeagueConfig) -> LeagueHandle:
         config = config.model_copy(update={"database_url": url})
     _existing_config(config)  # a changed config is refused at once, even while a job writes
     try:  # before anything is made: its learners would run out of memory much later
-        check_fits_memory(config.training, config.env)
+        for side in ("defender", "attacker"):
+            check_fits_memory(config.training_for(side), config.env)
     except ValueError as error:
         raise LeagueError(str(error)) from None
     try:

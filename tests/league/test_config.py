@@ -51,6 +51,28 @@ def test_a_defender_sampling_overrides_sampling_for_the_defender_only():
     assert LeagueConfig.model_validate(BASE).sampling_for("defender").mode == "pfsp"
 
 
+def test_attacker_sac_changes_the_attackers_training_only():
+    config = LeagueConfig.model_validate({**BASE, "training": {"sac": {"initial_alpha": 0.01}},
+                                          "attacker_sac": {"initial_alpha": 1.0,
+                                                           "warmup_actions": "uniform"}})
+    attacker, defender = config.training_for("attacker").sac, config.training_for("defender").sac
+    assert (attacker.initial_alpha, attacker.warmup_actions) == (1.0, "uniform")
+    assert (defender.initial_alpha, defender.warmup_actions) == (0.01, "uniform")
+    assert attacker.batch_size == defender.batch_size  # the rest is `training.sac`'s
+    plain = LeagueConfig.model_validate(BASE)
+    assert plain.training_for("attacker") == plain.training_for("defender") == plain.training
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"nonsense": 1}, "attacker_sac: nonsense: Extra inputs"),
+    ({"initial_alpha": -1.0}, "attacker_sac: initial_alpha: Input should be greater than 0"),
+    ({"warmup_steps": 1.5}, "attacker_sac: warmup_steps: Input should be a valid integer"),
+])
+def test_a_bad_attacker_sac_value_is_refused_at_load(change, message):
+    with pytest.raises(ValidationError, match=message):
+        LeagueConfig.model_validate({**BASE, "attacker_sac": change})
+
+
 def test_a_named_ensemble_cannot_drive_an_attacker_learner():
     phases = [{"side": "defender", "env_steps": 10}, {"side": "attacker", "env_steps": 10}]
     with pytest.raises(ValidationError, match="only a defender learner"):
