@@ -3,33 +3,59 @@ database backend take `database_url`: a SQLite file, then a fresh PostgreSQL sch
 
 Tests come in two tiers. The `unit` tier (`make unit`, `pytest -m unit`) runs no Ray, no compiled
 step, no browser and no other process; every test is in it unless it is marked `slow`, which
-this file does for the tests that use Ray or the browser. A unit test that starts a process
-fails, saying so, and is marked `slow` by hand.
+this file does for the tests that use Ray or the browser and for those in `SLOW_TESTS`. A unit
+test that starts a process fails, saying so, and is marked `slow` by hand.
+
+A new SQLite league database starts as a copy of one migrated once per run (`_migrated_sqlite`).
+Alembic's SQLite migrations rebuild tables; run again for every test, they took about 40% of the
+API and CLI tests' time. The copy is what they produce, and a real `upgrade` still checks its
+revision. tests/storage/test_migrations.py and every PostgreSQL test still migrate from empty.
 
 PostgreSQL tests use a database created for this test run (`arboids_test_<random>`, dropped at
 the end) and a fresh schema per test. Without a reachable server they are skipped, except in CI
 (`CI=true`), where they fail: CI must exercise both backends.
 """
 
+import multiprocessing.process
 import os
+import shutil
 import subprocess
+import sys
 import uuid
+from pathlib import Path
 
 import psycopg
 import pytest
 from arboids.league.services import leagues
+from arboids.league.storage import db
 from psycopg import sql
 
 ADMIN_URL = os.environ.get("ARBOIDS_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")
 SLOW_FIXTURES = {"ray_local", "browser"}  # Ray (and the compiled SAC step, which needs it), Chromium
+# Tests slow by their own length, by node id (without parameters): each with why.
+SLOW_TESTS = {
+    # 60,000 env steps, 20,000 of them one row at a time: a two-proportion test needs the episodes.
+    "tests/training/test_runner.py::test_a_batch_of_episodes_has_the_distribution_of_one_episode_at_a_time",
+}
 
 
 def pytest_collection_modifyitems(items):
     for item in items:
-        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+        if (SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))
+                or item.nodeid.partition("[")[0] in SLOW_TESTS):
             item.add_marker(pytest.mark.slow)
         if item.get_closest_marker("slow") is None:
             item.add_marker(pytest.mark.unit)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """One torch thread in the test process, as a training process has by default
+    (`runners.torch_threads`): on the shared 2-core box a second thread spins against the other
+    work there and made a behaviour clone 10-40x slower (docs/benchmarks.md)."""
+    torch = sys.modules.get("torch")  # not imported here: a test that never needs torch skips it
+    if torch is not None and torch.get_num_threads() != 1:
+        torch.set_num_threads(1)
 
 
 @pytest.fixture(autouse=True)
@@ -37,11 +63,52 @@ def _unit_tests_start_no_process(request, monkeypatch):
     """Keeps the unit tier fast and honest: run as the tier (`-m unit`), a process started from
     one of its tests fails it."""
     if "unit" in request.config.option.markexpr and request.node.get_closest_marker("unit"):
-        def refuse(*args, **kwargs):
-            raise RuntimeError(f"{request.node.nodeid} starts a process ({args[0] if args else kwargs}): "
+        def refuse(what):
+            raise RuntimeError(f"{request.node.nodeid} starts a process ({what}): "
                                "mark it @pytest.mark.slow")
 
-        monkeypatch.setattr(subprocess, "Popen", refuse)
+        def refused_popen(self, *args, **kwargs):
+            self._child_created = False  # what Popen.__del__ reads of a Popen that never started
+            refuse(args[0] if args else kwargs)
+
+        # Methods, not the classes: a module imported during the test may subclass Popen (Ray does).
+        monkeypatch.setattr(subprocess.Popen, "__init__", refused_popen)
+        monkeypatch.setattr(multiprocessing.process.BaseProcess, "start", refuse)
+
+
+@pytest.fixture(scope="session")
+def _sqlite_template(tmp_path_factory) -> Path:
+    """A SQLite league database migrated from empty to the latest revision, once per run."""
+    path = tmp_path_factory.mktemp("template") / "league.db"
+    engine = db.create_league_engine(f"sqlite:///{path}")
+    db.upgrade(engine)
+    engine.dispose()  # the last connection's close folds the WAL into the file
+    return path
+
+
+@pytest.fixture(autouse=True)
+def _migrated_sqlite(request, monkeypatch):
+    """A database file that does not exist yet begins as the template's copy; `upgrade` then
+    runs as ever and finds it at the latest revision. Not for the migration tests."""
+    if request.node.path.name == "test_migrations.py":
+        return
+    template = request.getfixturevalue("_sqlite_template")
+    real_upgrade = db.upgrade
+
+    def upgrade(engine, revision="head"):
+        url = engine.url
+        if (revision == "head" and url.get_backend_name() == "sqlite" and not url.query
+                and url.database not in (None, "", ":memory:")):
+            # Under the migration lock, as a migrator would: a second opener waits for the copy.
+            with db._sqlite_migration_lock(url):
+                target = Path(url.database)
+                if not target.exists() or target.stat().st_size == 0:
+                    staging = target.with_name(f".{target.name}.{uuid.uuid4().hex}")
+                    shutil.copyfile(template, staging)
+                    os.replace(staging, target)
+        real_upgrade(engine, revision)
+
+    monkeypatch.setattr(db, "upgrade", upgrade)
 
 
 @pytest.fixture(scope="session")

@@ -213,6 +213,7 @@ def test_a_request_no_route_takes_gets_the_routers_answer(client, method, path, 
     assert response.status_code == status
 
 
+@pytest.mark.slow  # the first job's worker is a real process, killed to free the league
 def test_a_second_writer_gets_409_and_a_dead_one_frees_the_league(client, auth, league,
                                                                   idle_jobs):
     first = client.post("/jobs", json={"kind": "matrix"}, headers=auth)

@@ -38,6 +38,7 @@ BROKEN = ["not a database", "database gone", "unreachable PostgreSQL", "in-memor
           "another league's name"]
 
 
+@pytest.mark.slow  # the readable league's job runs in a worker process of its own
 @pytest.mark.parametrize("how", BROKEN)
 def test_one_unreadable_league_leaves_the_others_working(client, auth, league, root, how,
                                                          idle_jobs):

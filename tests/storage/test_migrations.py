@@ -1,5 +1,6 @@
 """Migrations: an empty database upgrades to the schema the models describe."""
 
+import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 from alembic.script import ScriptDirectory
@@ -45,6 +46,7 @@ def _open(url: str) -> None:
     open_database(url)
 
 
+@pytest.mark.slow  # four interpreters, started at once
 def test_processes_opening_a_new_sqlite_league_at_once_all_succeed(tmp_path):
     # A job creating its league while `league status` opens it: both migrate the same file.
     import multiprocessing
