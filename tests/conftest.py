@@ -3,8 +3,8 @@ database backend take `database_url`: a SQLite file, then a fresh PostgreSQL sch
 
 Tests come in two tiers. The `unit` tier (`make unit`, `pytest -m unit`) runs no Ray, no compiled
 step, no browser and no other process; every test is in it unless it is marked `slow`, which
-this file does for the tests that use Ray or the browser and for those in `SLOW_TESTS`. A unit
-test that starts a process fails, saying so, and is marked `slow` by hand.
+this file does for the tests that use Ray or the browser. A unit test that starts a process
+fails, saying so, and is marked `slow` by hand, as is one that needs long rollouts.
 
 A new SQLite league database starts as a copy of one migrated once per run (`_migrated_sqlite`).
 Alembic's SQLite migrations rebuild tables; run again for every test, they took about 40% of the
@@ -33,16 +33,9 @@ from psycopg import sql
 ADMIN_URL = os.environ.get("ARBOIDS_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")
 SLOW_FIXTURES = {"ray_local", "browser"}  # Ray (and the compiled SAC step, which needs it), Chromium
 # Tests slow by their own length, by node id (without parameters): each with why.
-SLOW_TESTS = {
-    # 60,000 env steps, 20,000 of them one row at a time: a two-proportion test needs the episodes.
-    "tests/training/test_runner.py::test_a_batch_of_episodes_has_the_distribution_of_one_episode_at_a_time",
-}
-
-
 def pytest_collection_modifyitems(items):
     for item in items:
-        if (SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))
-                or item.nodeid.partition("[")[0] in SLOW_TESTS):
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.slow)
         if item.get_closest_marker("slow") is None:
             item.add_marker(pytest.mark.unit)

@@ -146,6 +146,7 @@ def success_rate(rows, seed, env_steps):
     return (counts.get("capture", 0) + counts.get("timeout", 0)) / sum(counts.values()), sum(counts.values())
 
 
+@pytest.mark.slow  # 60,000 env steps, 20,000 one row at a time: the two-proportion test needs them
 def test_a_batch_of_episodes_has_the_distribution_of_one_episode_at_a_time():
     batched, n_batched = success_rate(rows=64, seed=1, env_steps=40_000)
     single, n_single = success_rate(rows=1, seed=2, env_steps=20_000)
