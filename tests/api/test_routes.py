@@ -106,16 +106,21 @@ def test_unknown_job_ids_are_404(client):
     assert client.get("/jobs/..%2F..%2Fetc").status_code == 404
 
 
-@pytest.mark.slow  # starts a process
-def test_an_evaluation_job_fills_the_matrix_and_the_ratings(client, auth):
-    response = client.post("/evaluations", json={"member": "boids"}, headers=auth)
-    assert response.status_code == 202
-    job_id = response.json()["id"]
+def _finished(client, job_id: str) -> dict:
+    """The job once it has run, which it must do within 3 minutes and successfully."""
     deadline = time.monotonic() + 180
     while (job := client.get(f"/jobs/{job_id}").json())["status"] in ("queued", "running"):
         assert time.monotonic() < deadline, job
         time.sleep(0.5)
     assert (job["status"], job["progress"]) == ("succeeded", 1.0), job
+    return job
+
+
+@pytest.mark.slow  # starts a process
+def test_an_evaluation_job_fills_the_matrix_and_the_ratings(client, auth):
+    response = client.post("/evaluations", json={"member": "boids"}, headers=auth)
+    assert response.status_code == 202
+    job = _finished(client, response.json()["id"])
     [cell] = client.get("/matrix").json()["cells"]
     assert (cell["defender"], cell["attacker"], cell["episodes"]) == ("boids", "apf", 4)
     assert cell["successes"] == cell["capture"] + cell["timeout"]
@@ -288,12 +293,7 @@ def test_a_zoo_evaluation_job_reports_its_cell_and_stores_nothing(client, auth, 
     response = client.post("/evaluations", json={"member": "boids", "against": "weave:"},
                            headers=auth)
     assert response.status_code == 202, response.json()
-    job_id = response.json()["id"]
-    deadline = time.monotonic() + 180
-    while (job := client.get(f"/jobs/{job_id}").json())["status"] in ("queued", "running"):
-        assert time.monotonic() < deadline, job
-        time.sleep(0.5)
-    assert (job["status"], job["progress"]) == ("succeeded", 1.0), job
+    job = _finished(client, response.json()["id"])
     episodes = league.config.evaluation.snapshot_episodes
     assert "boids vs weave: " in job["log_tail"] and f"of {episodes} (capture " in job["log_tail"]
     assert client.get("/matrix").json()["cells"] == []
