@@ -30,7 +30,7 @@ from sqlalchemy import make_url
 from sqlalchemy.exc import ArgumentError
 
 from arboids.config_files import read_config_mapping
-from arboids.training.config import TrainingSettings
+from arboids.training.config import SACSettings, TrainingSettings
 
 from .domain.limits import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN
 
@@ -347,8 +347,7 @@ class LeagueConfig(_Section):
         """How the learner of `side` trains: `training`, with `attacker_sac` for attackers."""
         if side == "defender" or not self.attacker_sac:
             return self.training
-        sac = type(self.training.sac).model_validate({**self.training.sac.model_dump(),
-                                                      **self.attacker_sac})
+        sac = SACSettings.model_validate({**self.training.sac.model_dump(), **self.attacker_sac})
         return self.training.model_copy(update={"sac": sac})
 
     def sampling_for(self, side: Side) -> SamplingConfig:

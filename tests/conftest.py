@@ -32,7 +32,8 @@ from psycopg import sql
 
 ADMIN_URL = os.environ.get("ARBOIDS_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")
 SLOW_FIXTURES = {"ray_local", "browser"}  # Ray (and the compiled SAC step, which needs it), Chromium
-# Tests slow by their own length, by node id (without parameters): each with why.
+
+
 def pytest_collection_modifyitems(items):
     for item in items:
         if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):

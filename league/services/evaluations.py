@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Annotated
 
 from arboids.envs.rollout import count_outcomes, play
-from arboids.envs.scripted import SCRIPTED, parse_spec
+from arboids.envs.scripted import SCRIPTED
 from arboids.policies.controllers import Member
 from pydantic import AfterValidator, Field, WithJsonSchema
 
@@ -66,8 +66,7 @@ def scripted_attacker(spec: str) -> Member:
     if kind not in SCRIPTED_ATTACKERS:
         raise ValueError(f"{kind!r} is not a scripted attacker; expected one of "
                          f"{', '.join(SCRIPTED_ATTACKERS)}")
-    kind, params = parse_spec(spec)
-    return Member(spec.removesuffix(SCRIPTED_SEPARATOR), kind, None, params)  # "weave:" is weave
+    return Member.named(spec.removesuffix(SCRIPTED_SEPARATOR), "attacker")  # "weave:" is weave
 
 
 AGAINST_EXACT = _against_pattern()
