@@ -20,8 +20,16 @@ TINY = {"total_steps": 4000, "model": {"hidden": 16},
 APF = [{"name": "apf", "kind": "apf", "path": None}]
 
 
-def tiny(**overrides) -> TrainConfig:
-    return TrainConfig.model_validate({**TINY, **overrides})
+def tiny(compiled: bool = False, **overrides) -> TrainConfig:
+    """TINY with `overrides`; `compiled` also turns on `runners.compile` with the prior's anchor
+    and theta's own optimizer. Every compiled case builds that one graph, the one with the most
+    in play, so that a cold compile cache pays for one compile rather than one per test."""
+    cfg = {**TINY, **overrides}
+    if compiled:
+        cfg |= {"sac": {**cfg["sac"], "theta_lr": 3e-5},
+                "prior": {**cfg.get("prior", {}), "anchor_weight": 0.5},
+                "runners": {**cfg["runners"], "compile": True}}
+    return TrainConfig.model_validate(cfg)
 
 
 def engine(cfg: TrainConfig, side="defender", opponents=APF, **plan):
@@ -83,8 +91,8 @@ def test_resume_is_exact(ray_local, tmp_path, learner):
     """A restored algorithm continues as the original did: same samples, same weights, same
     averaged weights (`sac.eval_polyak`); with the compiled learner, and with two learners
     (whose draws are seeded from the update count the checkpoint holds), too."""
-    runners = {"eager": {}, "compiled": {"compile": True}, "two learners": {"learners": 2}}[learner]
-    cfg = tiny(total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5},
+    runners = {"eager": {}, "compiled": {}, "two learners": {"learners": 2}}[learner]
+    cfg = tiny(learner == "compiled", total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5},
                runners={**TINY["runners"], **runners})
     first = engine(cfg)
     try:
@@ -252,16 +260,16 @@ def plain_sac_step(learner, cfg, rows: dict, anchor: float) -> None:
         update_target_network(main_net=main, target_net=target, tau=cfg.sac.tau)
 
 
-@pytest.mark.parametrize("compiled", [False, True], ids=["eager", "compiled"])
-@pytest.mark.parametrize("anchor", [0.0, 0.5])
+@pytest.mark.parametrize(("compiled", "anchor"), [(False, 0.0), (False, 0.5), (True, 0.5)],
+                         ids=["eager-0.0", "eager-0.5", "compiled-0.5"])
 def test_the_sac_step_takes_sacs_plain_steps(ray_local, compiled, anchor):
     """The learner's SAC step (`sac_step.SACStep`; with `runners.compile` one compiled graph)
     against SAC's step written out with stock parts (`plain_sac_step`). From the same weights
     and the same draws, three steps of each end with the same weights, targets, log-alpha and
     Adam moments, up to float rounding, with and without the prior's anchor (and theta's own
     optimizer)."""
-    cfg = tiny(sac={**TINY["sac"], "warmup_steps": 10_000, "theta_lr": 3e-5},
-               prior={"anchor_weight": anchor}, runners={**TINY["runners"], "compile": compiled})
+    cfg = tiny(compiled, sac={**TINY["sac"], "warmup_steps": 10_000, "theta_lr": 3e-5},
+               prior={"anchor_weight": anchor})
     algo = engine(cfg)
     try:
         algo.train()  # fills the replay; no update before the warm-up ends

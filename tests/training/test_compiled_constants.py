@@ -21,9 +21,8 @@ from .test_algorithm import TINY, engine, tiny
 @pytest.fixture(scope="module")
 def compiled(ray_local):
     """(the learner, its module, a SAC batch), after one compiled step, with the prior's anchor
-    on so that every value the graph reads is in play."""
-    cfg = tiny(sac={**TINY["sac"], "warmup_steps": 10_000}, prior={"anchor_weight": 0.5},
-               runners={**TINY["runners"], "compile": True})
+    on (`tiny(compiled=True)`) so that every value the graph reads is in play."""
+    cfg = tiny(compiled=True, sac={**TINY["sac"], "warmup_steps": 10_000})
     algo = engine(cfg)
     try:
         algo.train()  # fills the replay; no update before the warm-up ends
@@ -52,10 +51,10 @@ CHANGES = {
     "tau": (lambda learner, module, mp: mp.setattr(learner.config, "tau", 0.01),
             "tau changed from 0.005 to 0.01"),
     "betas": (lambda learner, module, mp: mp.setitem(_group(learner, "policy"), "betas", (0.8, 0.999)),
-              "betas changed from ((0.9, 0.999), (0.9, 0.999), (0.9, 0.999)) to "
-              "((0.9, 0.999), (0.8, 0.999), (0.9, 0.999))"),
+              "betas changed from ((0.9, 0.999), (0.9, 0.999), (0.9, 0.999), (0.9, 0.999)) to "
+              "((0.9, 0.999), (0.8, 0.999), (0.9, 0.999), (0.9, 0.999))"),
     "eps": (lambda learner, module, mp: mp.setitem(_group(learner, "qf"), "eps", 1e-8),
-            "eps changed from (1e-07, 1e-07, 1e-07) to (1e-08, 1e-07, 1e-07)"),
+            "eps changed from (1e-07, 1e-07, 1e-07, 1e-07) to (1e-08, 1e-07, 1e-07, 1e-07)"),
     "anchored": (lambda learner, module, mp: _settings(learner, mp, anchor_weight=0.0),
                  "anchored changed from True to False, clone_limit changed from 1.0 to None"),
     "clone_limit": (lambda learner, module, mp: _settings(learner, mp, clone_limit=0.5),
