@@ -148,9 +148,14 @@ def start(config: Annotated[Path, typer.Argument(help="League YAML config.")],
 
     Starting a league that exists with the same config resumes it.
     """
+    import ray  # noqa: F401  (its loggers' terminal handlers exist before they are held)
+
+    from arboids.library_logs import hold_library_logs
+
     from .config import load_league_config
     from .services import leagues
 
+    hold_library_logs(verbose)  # creating the league loads its starts, and RLlib warns then
     _run_league(leagues.create_league(load_league_config(config)), detach, verbose)
 
 

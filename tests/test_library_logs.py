@@ -4,7 +4,7 @@ import logging
 
 import pytest
 
-from arboids.library_logs import LIBRARY_LOGGERS, route_library_logs
+from arboids.library_logs import LIBRARY_LOGGERS, hold_library_logs, route_library_logs
 from arboids.stats import rate_text
 
 
@@ -54,3 +54,18 @@ def test_verbose_keeps_the_terminal_and_a_second_route_replaces_the_file(tmp_pat
     assert [h.baseFilename for h in files] == [str(second)]
     assert first.read_text().count("\n") == 1 and "shown and kept" in first.read_text()
     assert "kept only" in second.read_text()
+
+
+def test_records_held_before_the_file_exists_land_in_it(tmp_path, library_loggers):
+    """`arboids league start` holds the records while it creates the league (RLlib warns as
+    the league's starts load), then writes them to the league's file."""
+    hold_library_logs()
+    assert library_loggers not in logging.getLogger("ray.rllib").handlers  # off the terminal
+    logging.getLogger("ray.rllib.core.rl_module.rl_module").warning("RLModule(config= is deprecated")
+    assert not (tmp_path / "league").exists()
+    path = route_library_logs(tmp_path / "league")
+    logging.getLogger("ray.rllib").warning("after the route")
+    lines = path.read_text().splitlines()
+    assert len(lines) == 2 and "RLModule(config=" in lines[0] and "after the route" in lines[1]
+    assert not [h for name in LIBRARY_LOGGERS for h in logging.getLogger(name).handlers
+                if type(h).__name__ == "_Held"]
