@@ -106,7 +106,10 @@ def evaluate_cells(cells: Sequence[CellSpec], episodes: int, seed: int, env_cfg:
                          f"the same seeded episodes twice")
     if not cells:
         return []
-    connect_ray()  # RAY_ADDRESS if set, else a local instance
+    # RAY_ADDRESS if set, else a local instance. The workers' own output (RLlib's warnings as
+    # they build each cell's modules) stays in Ray's worker logs; a cell's failure comes back
+    # as its task's exception.
+    connect_ray(log_to_driver=False)
     index = {_play_cell.remote(c, episodes, seed, env_cfg, batch): i for i, c in enumerate(cells)}
     results: list[CellResult | None] = [None] * len(cells)
     pending = list(index)
