@@ -19,6 +19,7 @@ the end) and a fresh schema per test. Without a reachable server they are skippe
 import multiprocessing.process
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import uuid
@@ -106,16 +107,55 @@ def _migrated_sqlite(request, monkeypatch):
 
 
 @pytest.fixture(scope="session")
-def ray_local():
-    """A local Ray instance shared by the whole test session (2 CPUs, no dashboard)."""
+def ray_local(request):
+    """A local Ray instance shared by the whole test session (2 CPUs, no dashboard). With a
+    compiled test ahead, it also starts warming the compile cache (`compile_cache`)."""
     import ray
 
     from arboids.ray_connect import connect_ray
 
     connect_ray(num_cpus=2, log_to_driver=False, runtime_env={"env_vars": {"PYTHONWARNINGS": "ignore"}})
+    warming = request.config.stash[WARMING_PROCESS] = _warm_compile_cache(ray, request.session.items)
     yield ray
+    if warming is not None and warming.poll() is None:
+        os.killpg(warming.pid, signal.SIGKILL)  # the warming pytest and its compilers
+        warming.wait()
     # Shut down once, at the end of the session.
     ray.shutdown()
+
+
+COMPILED_TESTS = ("test_resume_is_exact[compiled]", "test_the_sac_step_takes_sacs_plain_steps[compiled",
+                  "test_compiled_constants.py")
+WARMING = "ARBOIDS_TEST_WARMING"  # set in the process that warms the cache, so it warms nothing
+WARMING_PROCESS = pytest.StashKey()
+
+
+def _warm_compile_cache(ray, items) -> subprocess.Popen | None:
+    """Every compiled test builds one graph (`tiny(compiled=True)`), and its first compile, on
+    an empty inductor cache, is about 150 s of g++ on this box. So one compiled case runs in a
+    second pytest process as soon as the session's Ray is up, on the same Ray instance and into
+    the same cache, while the other tests run: a compiled test then loads the graph from the
+    cache (`compile_cache` waits for it). If the warming fails, the test compiles for itself."""
+    if os.environ.get(WARMING) or not any(any(name in item.nodeid for name in COMPILED_TESTS)
+                                          for item in items):
+        return None
+    case = Path(__file__).parent / "training" / "test_algorithm.py"
+    env = {**os.environ, WARMING: "1", "RAY_ADDRESS": ray.get_runtime_context().gcs_address}
+    return subprocess.Popen(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
+         f"{case}::test_the_sac_step_takes_sacs_plain_steps[compiled-0.5]"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+@pytest.fixture(scope="session")
+def compile_cache(request, ray_local):
+    """Waits for the compile cache's warming (`_warm_compile_cache`), if it runs."""
+    warming = request.config.stash[WARMING_PROCESS]
+    if warming is not None:
+        try:
+            warming.wait(timeout=900)
+        except subprocess.TimeoutExpired:
+            os.killpg(warming.pid, signal.SIGKILL)
 
 
 @pytest.fixture

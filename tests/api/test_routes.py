@@ -120,7 +120,7 @@ def _finished(client, job_id: str) -> dict:
 def test_an_evaluation_job_fills_the_matrix_and_the_ratings(client, auth):
     response = client.post("/evaluations", json={"member": "boids"}, headers=auth)
     assert response.status_code == 202
-    job = _finished(client, response.json()["id"])
+    _finished(client, response.json()["id"])
     [cell] = client.get("/matrix").json()["cells"]
     assert (cell["defender"], cell["attacker"], cell["episodes"]) == ("boids", "apf", 4)
     assert cell["successes"] == cell["capture"] + cell["timeout"]

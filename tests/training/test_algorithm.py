@@ -87,7 +87,7 @@ def test_time_limit_is_bootstrapped_only_when_configured(ray_local, bootstrap):
 
 
 @pytest.mark.parametrize("learner", ["eager", "compiled", "two learners"])
-def test_resume_is_exact(ray_local, tmp_path, learner):
+def test_resume_is_exact(ray_local, compile_cache, tmp_path, learner):
     """A restored algorithm continues as the original did: same samples, same weights, same
     averaged weights (`sac.eval_polyak`); with the compiled learner, and with two learners
     (whose draws are seeded from the update count the checkpoint holds), too."""
@@ -262,7 +262,7 @@ def plain_sac_step(learner, cfg, rows: dict, anchor: float) -> None:
 
 @pytest.mark.parametrize(("compiled", "anchor"), [(False, 0.0), (False, 0.5), (True, 0.5)],
                          ids=["eager-0.0", "eager-0.5", "compiled-0.5"])
-def test_the_sac_step_takes_sacs_plain_steps(ray_local, compiled, anchor):
+def test_the_sac_step_takes_sacs_plain_steps(ray_local, compile_cache, compiled, anchor):
     """The learner's SAC step (`sac_step.SACStep`; with `runners.compile` one compiled graph)
     against SAC's step written out with stock parts (`plain_sac_step`). From the same weights
     and the same draws, three steps of each end with the same weights, targets, log-alpha and

@@ -19,7 +19,7 @@ from .test_algorithm import TINY, engine, tiny
 
 
 @pytest.fixture(scope="module")
-def compiled(ray_local):
+def compiled(ray_local, compile_cache):
     """(the learner, its module, a SAC batch), after one compiled step, with the prior's anchor
     on (`tiny(compiled=True)`) so that every value the graph reads is in play."""
     cfg = tiny(compiled=True, sac={**TINY["sac"], "warmup_steps": 10_000})
