@@ -113,7 +113,20 @@ class SamplingConfig(_Section):
     ensemble: Name | None = Field(None, description="Ensemble name, required by mode=ensemble.")
     scripted_weight: float = Field(
         0.5, ge=0, le=1, strict=True, description="mode=mixture: the share of episodes the "
-        "scripted member (APF or Boids) plays; the learned snapshots share the rest equally.")
+        "scripted members (APF or Boids, and the zoo) play; the learned snapshots share the rest "
+        "equally.")
+    shares: dict[Name, Annotated[float, Field(gt=0, le=1, strict=True)]] = Field(
+        default_factory=dict, max_length=64, description="mode=mixture: fixed shares of "
+        "episodes for named pool members, e.g. {apf: 0.25}; a scripted member's share comes out "
+        "of scripted_weight, and the other members of its group split the rest.")
+
+    @model_validator(mode="after")
+    def _shares_in_a_mixture(self):
+        if self.shares and self.mode != "mixture":
+            raise ValueError("sampling.shares is for mode=mixture only")
+        if sum(self.shares.values()) > 1 + 1e-9:
+            raise ValueError(f"sampling.shares add up to {sum(self.shares.values()):g}, more than 1")
+        return self
 
     @model_validator(mode="after")
     def _ensemble_named(self):

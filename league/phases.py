@@ -104,7 +104,7 @@ def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict]
         ensemble = ensembles.get_ensemble(league, sampling.ensemble).mixture()
     elif mode == "mixture":  # an ensemble of the pool as it stands at this phase's start
         ensemble = pool_mixture({o["name"]: o["path"] is None for o in opponents},
-                                sampling.scripted_weight)
+                                sampling.scripted_weight, sampling.shares)
         mode = "ensemble"
     return build_algorithm(
         settings, env=config.env, side=side,

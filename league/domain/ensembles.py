@@ -62,22 +62,38 @@ class Ensemble:
         return dict(zip(self.members, self.weights))
 
 
-def pool_mixture(scripted: Mapping[str, bool], scripted_weight: float) -> dict[str, float]:
+def pool_mixture(scripted: Mapping[str, bool], scripted_weight: float,
+                 shares: Mapping[str, float] | None = None) -> dict[str, float]:
     """Mixing weights over a whole frozen pool, `scripted` mapping each member to whether it is
     scripted: the scripted members share `scripted_weight` and the learned ones the rest, each
-    group equally. A group that is empty passes its share to the other."""
+    group equally. A group that is empty passes its share to the other. `shares` fixes the share
+    of named members (e.g. {"apf": 0.25}, so that APF keeps its own among many scripted
+    attackers): it comes out of the member's group, whose other members split the rest."""
     if not scripted:
         raise ValueError("the pool is empty")
     if not 0 <= scripted_weight <= 1:
         raise ValueError(f"scripted_weight must lie in [0, 1], got {scripted_weight!r}")
+    shares = dict(shares or {})
+    unknown = sorted(set(shares) - set(scripted))
+    if unknown:
+        raise ValueError(f"shares name members that are not in the pool: {', '.join(unknown)}")
     n_scripted = sum(scripted.values())
-    n_learned = len(scripted) - n_scripted
-    if n_learned == 0:
+    if n_scripted == len(scripted):
         scripted_weight = 1.0
     elif n_scripted == 0:
         scripted_weight = 0.0
-    return {name: scripted_weight / n_scripted if is_scripted else (1 - scripted_weight) / n_learned
-            for name, is_scripted in scripted.items()}
+    weights = {}
+    for is_scripted, group_weight in ((True, scripted_weight), (False, 1 - scripted_weight)):
+        group = [name for name, kind in scripted.items() if kind == is_scripted]
+        fixed = sum(shares.get(name, 0.0) for name in group)
+        if fixed > group_weight + 1e-9:
+            raise ValueError(f"the shares of {', '.join(n for n in group if n in shares)} "
+                             f"({fixed:g}) exceed their group's {group_weight:g}")
+        rest = [name for name in group if name not in shares]
+        for name in group:
+            weights[name] = shares[name] if name in shares else (group_weight - fixed) / len(rest)
+    total = sum(weights.values())
+    return {name: weights[name] / total for name in scripted}
 
 
 @dataclass(frozen=True)

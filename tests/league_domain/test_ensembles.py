@@ -109,3 +109,17 @@ def test_a_pool_mixture_gives_the_scripted_member_its_share_and_splits_the_rest(
         pool_mixture({}, 0.5)
     with pytest.raises(ValueError, match="scripted_weight"):
         pool_mixture(pool, 1.5)
+
+
+def test_a_pool_mixture_keeps_a_named_members_share_out_of_its_group():
+    pool = {"apf": True, "feint": True, "orbit": True, "a-1": False, "a-2": False}
+    mixture = pool_mixture(pool, 0.5, {"apf": 0.3})
+    assert mixture == pytest.approx({"apf": 0.3, "feint": 0.1, "orbit": 0.1, "a-1": 0.25, "a-2": 0.25})
+    assert list(mixture) == list(pool)
+    # With no learned member yet, the scripted group has the whole mixture; APF keeps its share.
+    assert pool_mixture({"apf": True, "feint": True}, 0.5, {"apf": 0.3}) == pytest.approx(
+        {"apf": 0.3, "feint": 0.7})
+    with pytest.raises(ValueError, match="not in the pool: boids"):
+        pool_mixture(pool, 0.5, {"boids": 0.1})
+    with pytest.raises(ValueError, match=r"shares of apf, feint \(0.6\) exceed their group's 0.5"):
+        pool_mixture(pool, 0.5, {"apf": 0.3, "feint": 0.3})
