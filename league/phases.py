@@ -33,6 +33,7 @@ from arboids.policies.controllers import Member
 from arboids.policies.kinds import other_side
 from tqdm import tqdm
 
+from arboids.ray_connect import connect_ray
 from arboids.stats import rate_text
 
 from . import curves
@@ -312,6 +313,9 @@ def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     problems = [] if upcoming is None else league.config.unfit_phases(upcoming.index)
     if problems:  # refused before any work, rather than run longer than asked
         raise LeagueError("; ".join(problems))
+    # Before RLlib's first learner would start Ray with its defaults: the workers' own output
+    # (RLlib's warnings as they build modules) stays in Ray's worker logs, as `arboids train`'s.
+    connect_ray(log_to_driver=False)
     pool.sweep_orphans(league)
     evaluate_starts(league)
     total = len(league.config.phases)
