@@ -156,6 +156,7 @@ def compile_cache(request, ray_local):
             warming.wait(timeout=900)
         except subprocess.TimeoutExpired:
             os.killpg(warming.pid, signal.SIGKILL)
+            warming.wait()
 
 
 @pytest.fixture

@@ -91,9 +91,9 @@ def test_resume_is_exact(ray_local, compile_cache, tmp_path, learner):
     """A restored algorithm continues as the original did: same samples, same weights, same
     averaged weights (`sac.eval_polyak`); with the compiled learner, and with two learners
     (whose draws are seeded from the update count the checkpoint holds), too."""
-    runners = {"eager": {}, "compiled": {}, "two learners": {"learners": 2}}[learner]
+    learners = 2 if learner == "two learners" else 1
     cfg = tiny(learner == "compiled", total_steps=2000, sac={**TINY["sac"], "eval_polyak": 0.5},
-               runners={**TINY["runners"], **runners})
+               runners={**TINY["runners"], "learners": learners})
     first = engine(cfg)
     try:
         first.train()
