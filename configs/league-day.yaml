@@ -23,6 +23,10 @@ env:
   n_defenders: 3
   agility: 2.0
   formation_reward: false   # as in quick.yaml, where it made colliding pay
+  # At the default 0.1, being captured ends a range penalty that outweighs the capture, so a
+  # learned attacker is paid to be caught: this league's attackers at 0.1 won nothing, not even
+  # against Boids (docs/robustness.md, "The day league on three seeds").
+  attacker_range_weight: 0.02
 phases:
   - {side: defender, env_steps: 100000, snapshot_every: 20000}
   - {side: attacker, env_steps: 80000, snapshot_every: 20000}
@@ -74,5 +78,9 @@ training:
   # Compiled: the SAC step ran 2x as fast end to end as eager on the 2-core box
   # (docs/benchmarks.md), which pays back the first compile within the first phase.
   runners: {envs_per_runner: 50, rollout_fragment_length: 1, compile: true}
+# The attacker learns as a fresh learner does (temperature 1, uniform warm-up actions, raw weights
+# in its snapshots), not with the fine-tuning defender's settings, under which learned attackers
+# found nothing (docs/league.md).
+attacker_sac: {initial_alpha: 1.0, warmup_actions: uniform, eval_polyak: 0.0}
 init:
   defender: pretrained:arboids-zoo
