@@ -101,7 +101,7 @@ def _params(model: Callable[..., JobParams], **values) -> JobParams:
 
 
 def _flag(field: str) -> str:
-    return f"--{field}" if field in ("episodes", "steps", "against") else field.upper()
+    return f"--{field}" if field in ("episodes", "steps", "seeds", "every", "against") else field.upper()
 
 
 def _job(handle: leagues.LeagueHandle, params: JobParams, detach: bool, label: str,
@@ -480,23 +480,35 @@ def _evaluation_json(result: evaluations.Evaluation) -> dict:
 @app.command()
 @_friendly
 def exploit(defender: Annotated[str, typer.Argument(help="Defender pool member to probe.")],
-            steps: Annotated[int, typer.Option(help="Env steps to train the probe.")],
+            steps: Annotated[int, typer.Option(help="Env steps to train each probe.")],
+            seeds: Annotated[int, typer.Option(help="Probes to train, each from its own seed.")] = 1,
+            every: Annotated[int | None, typer.Option(
+                help="Evaluate each probe every this many env steps too (default: at the end "
+                "only).")] = None,
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             as_json: JsonOption = False, detach: DetachOption = False) -> None:
-    """Exploitability probe: train a fresh attacker against DEFENDER, compare with APF."""
+    """Exploitability probe: train fresh attackers against DEFENDER and report the strongest
+    checkpoint of any of them, beside the defender against APF."""
+    from .probe import REPORT_FILE
     from .services import leagues
 
     handle = leagues.open_league(root, league)
-    result = _job(handle, _params(Exploit, defender=defender, steps=steps), detach,
-                  f"exploit {defender}")
+    result = _job(handle, _params(Exploit, defender=defender, steps=steps, seeds=seeds, every=every),
+                  detach, f"exploit {defender}")
     if detach:
         return
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2))
         return
-    typer.echo(f"{defender}: success vs APF {result.against_apf.success_rate:.1%}, vs a probe "
-               f"trained {steps:,} steps {result.against_probe.success_rate:.1%} "
-               f"(drop {result.drop:+.1%}); probe at {result.probe}")
+    typer.echo(f"{'probe':>6s} {'env steps':>10s} {'attacker':>9s} {'breach':>7s} {'capture':>8s} "
+               f"{'timeout':>8s} {'collision':>10s}")
+    for checkpoint in result.checkpoints:
+        counts = checkpoint.counts
+        typer.echo(f"{'s' + str(checkpoint.seed):>6s} {checkpoint.env_steps:>10,} "
+                   f"{checkpoint.attacker_success:>9.1%} {counts.breach:>7d} {counts.capture:>8d} "
+                   f"{counts.timeout:>8d} {counts.collision:>10d}")
+    typer.echo(result.summary())
+    typer.echo(f"snapshots and {REPORT_FILE} in {(handle.directory / result.best.snapshot).parent}")
 
 
 @app.command("import")

@@ -1,7 +1,6 @@
 """The league manager: run the alternating phases of a league, snapshot learners into the pool.
 
     run_league(league)            every phase not completed yet, then the matrix and ratings
-    run_exploit(league, name, N)  a fresh attacker trained against one frozen defender
 
 In a phase one side learns on the training engine (`arboids.training.build_algorithm`, the same
 one `arboids train` uses); the other side is frozen and plays inside the batched env runner
@@ -17,7 +16,7 @@ resumes without losing or duplicating anything:
     3. the learner's fixed-seed evaluations, appended to evaluations.csv (`curves`),
     4. the pool member: files staged and moved, then its row (and the phase's completion).
 On resume the newest checkpoint is restored; steps 3 and 4 are redone for what they lack.
-Steps 3 and 4 (and the exploit probe's snapshot) take the learner's deployed weights,
+Steps 3 and 4 (and the exploit probes' snapshots, `league.probe`) take the learner's deployed weights,
 `LeagueSAC.policy_module`: the Polyak average when `training.sac.eval_polyak` is set.
 """
 
@@ -29,7 +28,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from arboids.policies.controllers import Member
 from arboids.policies.kinds import other_side
 from tqdm import tqdm
 
@@ -48,7 +46,6 @@ if TYPE_CHECKING:
 EXPLOITER = "exploiter"  # the name prefix of exploiter learners and their snapshots
 LEARNERS_DIR = "learners"
 POINTER_FILE = "latest.json"
-PROBES_DIR = "probes"
 
 
 def learner_kind(league: LeagueHandle, side: str) -> str:
@@ -331,63 +328,3 @@ def run_league(league: LeagueHandle, progress: Progress | None = None) -> None:
     ratings.update_ratings(league)
     if progress is not None:
         progress(1.0, "done")
-
-
-@dataclass(frozen=True)
-class ExploitReport:
-    """How far a frozen defender's success falls against an attacker trained to beat it."""
-
-    defender: str
-    steps: int
-    probe: str  # where the probe attacker's snapshot was written
-    against_apf: object  # OutcomeCounts
-    against_probe: object
-
-    @property
-    def drop(self) -> float:
-        return self.against_apf.success_rate - self.against_probe.success_rate
-
-    def as_dict(self) -> dict:
-        return {"defender": self.defender, "steps": self.steps, "probe": self.probe,
-                "success_vs_apf": self.against_apf.as_dict(),
-                "success_vs_probe": self.against_probe.as_dict(), "drop": self.drop}
-
-
-def run_exploit(league: LeagueHandle, defender: str, steps: int,
-                progress: Progress | None = None) -> ExploitReport:
-    """Train a fresh attacker SAC for `steps` env steps against frozen `defender`, then compare
-    the defender's success against it and against APF (the league's evaluation settings)."""
-    from arboids.policies.snapshot import save_snapshot
-
-    from .evaluation import CellSpec, evaluate_cells
-
-    member = pool.get_member(league, defender)
-    if member.side != "defender":
-        raise LeagueError(f"{defender!r} is an attacker; the exploit probe needs a defender")
-    if steps < 1:
-        raise LeagueError(f"steps must be >= 1, got {steps}")
-    algo = build_phase_algorithm(league, "attacker", opponents_of(league, "attacker", [defender]),
-                                 seed_offset=7919, mode="latest", total_steps=steps)
-    probe = league.directory / PROBES_DIR / f"{defender}-{steps}"
-    try:
-        with tqdm(total=steps, unit="step", leave=False, desc=f"exploit {defender}") as bar:
-            while algo.env_steps < steps:
-                algo.train()
-                bar.update(min(algo.env_steps, steps) - bar.n)
-                if progress is not None:
-                    progress(min(algo.env_steps / steps, 1.0) * 0.9, f"training the probe: "
-                             f"{algo.env_steps:,}/{steps:,} steps")
-        shutil.rmtree(probe, ignore_errors=True)
-        save_snapshot(algo.policy_module(), "attacker_sac", league.config.training.model.model_dump(),
-                      probe, probe_of=defender, env_steps=algo.env_steps)
-    finally:
-        algo.stop()
-    player = pool.player(league, member)
-    cells = [CellSpec(player, Member("apf", "apf")),
-             CellSpec(player, Member("probe", "attacker_sac", str(probe.resolve())))]
-    evaluation = league.config.evaluation
-    results = {r.attacker_id: r.counts for r in evaluate_cells(
-        cells, evaluation.episodes_per_cell, evaluation.seed, league.config.env)}
-    if progress is not None:
-        progress(1.0, "done")
-    return ExploitReport(defender, steps, str(probe), results["apf"], results["probe"])

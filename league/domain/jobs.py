@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationInfo, field_validator
 
 from .limits import MAX_ENV_STEPS, MAX_EPISODES, NAME_PATTERN
 
@@ -73,13 +73,36 @@ def names_scripted(against: str) -> bool:
     return SCRIPTED_SEPARATOR in against
 
 
+MAX_PROBE_SEEDS = 8
+MAX_PROBE_CHECKPOINTS = 20  # per probe: each one is a snapshot on disk and an evaluation
+
+
 class Exploit(_Params):
-    """Exploitability probe: train a fresh attacker against one frozen defender."""
+    """Exploitability probe: train fresh attackers against one frozen defender, each from its
+    own seed, and evaluate each one every `every` env steps."""
 
     kind: Literal["exploit"] = "exploit"
     defender: Name
     steps: int = Field(gt=0, le=MAX_ENV_STEPS, strict=True,
-                       description="Env steps to train the probe attacker.")
+                       description="Env steps to train each probe attacker.")
+    seeds: int = Field(1, ge=1, le=MAX_PROBE_SEEDS, strict=True,
+                       description="Probes trained, each from its own seed (0, 1, ...).")
+    every: int | None = Field(None, gt=0, le=MAX_ENV_STEPS, strict=True,
+                              description="Evaluate each probe every this many env steps as "
+                                          "well as at the end (default: at the end only).")
+
+    @field_validator("every")
+    @classmethod
+    def _checkpoints_bounded(cls, every: int | None, info: ValidationInfo) -> int | None:
+        steps = info.data.get("steps")
+        if every is None or steps is None:  # steps failed its own check
+            return every
+        if every > steps:
+            raise ValueError(f"{every} exceeds steps={steps}")
+        if -(-steps // every) > MAX_PROBE_CHECKPOINTS:
+            raise ValueError(f"{every} makes more than {MAX_PROBE_CHECKPOINTS} checkpoints of "
+                             f"{steps} steps")
+        return every
 
 
 JobParams = Annotated[RunPhases | FillMatrix | Evaluate | Exploit, Field(discriminator="kind")]

@@ -220,10 +220,10 @@ def _run(league: LeagueHandle, params: JobParams, report: Progress):
             if not result.scripted:  # a scripted attacker's episodes are stored nowhere
                 update_ratings(league)  # its matches are evaluation matches like any other
             return result
-        case Exploit(defender=defender, steps=steps):
-            from ..phases import run_exploit
+        case Exploit(defender=defender, steps=steps, seeds=seeds, every=every):
+            from ..probe import run_exploit
 
-            return run_exploit(league, defender, steps, report)
+            return run_exploit(league, defender, steps, seeds, every, report)
 
 
 @contextmanager

@@ -87,13 +87,19 @@ def test_the_cli_and_the_api_queue_the_same_job_row(client, auth, league, root, 
     assert cli.exit_code == 0, cli.output
     [cli_row, api_row] = jobs.list_jobs(league)
     assert (cli_row.kind, cli_row.params) == (api_row.kind, api_row.params) \
-        == ("exploit", {"defender": "boids", "steps": 50})
+        == ("exploit", {"defender": "boids", "steps": 50, "seeds": 1, "every": None})
     assert cli_row.id in cli.output and cli_row.status == "queued"
 
 
 @pytest.mark.parametrize(("cli", "body", "field"), [
     (["exploit", "boids", "--steps", "0"], {"kind": "exploit", "defender": "boids", "steps": 0},
      "steps"),
+    (["exploit", "boids", "--steps", "100", "--every", "200"],
+     {"kind": "exploit", "defender": "boids", "steps": 100, "every": 200}, "every"),
+    (["exploit", "boids", "--steps", "100", "--every", "1"],
+     {"kind": "exploit", "defender": "boids", "steps": 100, "every": 1}, "every"),
+    (["exploit", "boids", "--steps", "100", "--seeds", "9"],
+     {"kind": "exploit", "defender": "boids", "steps": 100, "seeds": 9}, "seeds"),
     (["matrix", "--fill", "--episodes", "0"], {"kind": "matrix", "episodes": 0}, "episodes"),
     (["evaluate", "Bad/Name"], {"kind": "evaluate", "member": "Bad/Name"}, "member"),
 ])

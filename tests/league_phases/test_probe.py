@@ -1,0 +1,69 @@
+"""Exploitability probes: several seeds, checkpoints along the way, the strongest one reported."""
+
+import json
+
+import pytest
+import torch
+from arboids.league import probe
+from arboids.league.services import leagues, pool
+from arboids.policies.snapshot import load_module, read_meta
+from arboids.stats import OutcomeCounts
+from tiny_league import tiny_config
+
+
+def counts(breach: int, capture: int, episodes: int = 10) -> OutcomeCounts:
+    return OutcomeCounts(episodes=episodes, breach=breach, collision=0, capture=capture, passed=0,
+                         timeout=episodes - breach - capture)
+
+
+def checkpoint(seed: int, steps: int, breach: int) -> probe.ProbeCheckpoint:
+    return probe.ProbeCheckpoint(seed, steps, f"probes/d-100/s{seed}-{steps}", counts(breach, 2))
+
+
+@pytest.mark.unit
+def test_the_report_names_the_strongest_checkpoint_not_the_last():
+    report = probe.ExploitReport("d", 100, 2, counts(0, 9), (
+        checkpoint(0, 50, 6), checkpoint(0, 100, 1), checkpoint(1, 50, 3), checkpoint(1, 100, 6)))
+    assert (report.best.seed, report.best.env_steps) == (0, 50)  # the earliest of a tie
+    assert report.exploitability == 0.6
+    assert report.drop == pytest.approx(1.0 - 0.4)
+    assert "seed 0 at 50" in report.summary() and "60.0%" in report.summary()
+    assert [c["attacker_success"] for c in report.as_dict()["checkpoints"]] == [0.6, 0.1, 0.3, 0.6]
+
+
+@pytest.fixture(scope="module")
+def probed(ray_local, tmp_path_factory):
+    root = tmp_path_factory.mktemp("leagues")
+    league = leagues.create_league(tiny_config(root, "probed", [
+        {"side": "attacker", "env_steps": 200}]))
+    members = [m.name for m in pool.pool(league)]
+    return league, members, probe.run_exploit(league, "boids", steps=400, seeds=2, every=200)
+
+
+def test_each_seed_is_evaluated_at_every_checkpoint(probed):
+    league, _, report = probed
+    assert [(c.seed, c.env_steps) for c in report.checkpoints] == [(0, 200), (0, 400),
+                                                                   (1, 200), (1, 400)]
+    episodes = league.config.evaluation.snapshot_episodes
+    assert all(c.counts.episodes == episodes for c in report.checkpoints)
+    assert report.against_apf.episodes == episodes
+
+
+def test_every_checkpoint_is_a_loadable_snapshot_inside_the_league(probed):
+    league, _, report = probed
+    for c in report.checkpoints:
+        assert not c.snapshot.startswith("/")  # no server path in the report
+        meta = read_meta(league.directory / c.snapshot)
+        assert (meta["probe_of"], meta["env_steps"]) == ("boids", c.env_steps)
+    last = [load_module(league.directory / c.snapshot, "attacker").state_dict()
+            for c in report.checkpoints if c.env_steps == 400]
+    assert any(not torch.equal(a, b) for a, b in zip(last[0].values(), last[1].values()))
+
+
+def test_the_report_is_kept_and_the_probes_stay_out_of_the_pool(probed):
+    league, members, report = probed
+    saved = json.loads((league.directory / probe.PROBES_DIR / "boids-400" / probe.REPORT_FILE)
+                       .read_text())
+    assert saved == json.loads(json.dumps(report.as_dict()))
+    assert saved["exploitability"] == max(c.attacker_success for c in report.checkpoints)
+    assert [m.name for m in pool.pool(league)] == members
