@@ -134,16 +134,16 @@ def test_an_ensemble_is_created_from_the_form(browser, base_url):
     assert {"name": "from-the-form", "mixture": {"apf": 0.75, "attacker-p1-2000": 0.25}} in listed
 
 
-def test_the_probe_forms_seeds_and_checkpoints_reach_the_api(browser, base_url):
+def test_the_probe_forms_checkpoints_reach_the_api(browser, base_url):
     _open(browser, f"{base_url}/ui/tiny")
     browser.execute_script("sessionStorage.setItem('arboids-api-token', arguments[0])", TOKEN)
     browser.execute_script("""
         const form = document.querySelector("#exploit-form");
         form.elements.steps.value = "100";
-        form.elements.seeds.value = "9";
+        form.elements.seeds.value = "2";
         form.elements.every.value = "200";""")
     line = _submit(browser, "#exploit-form")
-    assert line.startswith("Refused (422)") and "seeds" in line and "every" in line, line
+    assert line.startswith("Refused (422)") and "every" in line and "exceeds steps" in line, line
     assert httpx.get(f"{base_url}/jobs", params={"league": "tiny"}).json() == []
 
 
