@@ -101,7 +101,8 @@ def _params(model: Callable[..., JobParams], **values) -> JobParams:
 
 
 def _flag(field: str) -> str:
-    return f"--{field}" if field in ("episodes", "steps", "seeds", "every", "against") else field.upper()
+    flags = ("episodes", "steps", "seeds", "every", "start", "against")
+    return f"--{field}" if field in flags else field.upper()
 
 
 def _job(handle: leagues.LeagueHandle, params: JobParams, detach: bool, label: str,
@@ -485,15 +486,19 @@ def exploit(defender: Annotated[str, typer.Argument(help="Defender pool member t
             every: Annotated[int | None, typer.Option(
                 help="Evaluate each probe every this many env steps too (default: at the end "
                 "only).")] = None,
+            start: Annotated[str | None, typer.Option(
+                help="A learned attacker of the pool that every probe starts from (default: "
+                "from scratch).")] = None,
             root: RootOption = DEFAULT_ROOT, league: LeagueOption = None,
             as_json: JsonOption = False, detach: DetachOption = False) -> None:
-    """Exploitability probe: train fresh attackers against DEFENDER and report the strongest
+    """Exploitability probe: train attackers against DEFENDER and report the strongest
     checkpoint of any of them, beside the defender against APF."""
     from .probe import REPORT_FILE
     from .services import leagues
 
     handle = leagues.open_league(root, league)
-    result = _job(handle, _params(Exploit, defender=defender, steps=steps, seeds=seeds, every=every),
+    result = _job(handle, _params(Exploit, defender=defender, steps=steps, seeds=seeds,
+                                       every=every, start=start),
                   detach, f"exploit {defender}")
     if detach:
         return

@@ -12,8 +12,13 @@ won 0 to 0.715). So each seed's probe is evaluated every `every` env steps as we
 end, and the report keeps every checkpoint and names the best: exploitability is the attacker
 success of the strongest probe found, not of the last.
 
-Each checkpoint's snapshot is kept in `probes/<defender>-<steps>/s<seed>-<env steps>/`, ready
-for `arboids league import`, with `report.json` beside them; a rerun replaces the folder.
+A probe may start from a learned attacker of the pool (`start`) instead of from scratch: the
+league's strongest attacker has found a way through once, and a probe from it looks for the
+next one where it left off.
+
+Each checkpoint's snapshot is kept in `probes/<defender>-<steps>[-from-<start>]/s<seed>-<env
+steps>/`, ready for `arboids league import`, with `report.json` beside them; a rerun replaces
+the folder.
 Evaluations use the league's snapshot settings (`evaluation.snapshot_episodes` on the
 evaluation seeds), as the league's own snapshot curves do.
 """
@@ -35,6 +40,7 @@ from .errors import LeagueError
 from .phases import build_phase_algorithm, opponents_of
 from .services import Progress, pool
 from .services.leagues import LeagueHandle
+from .warm_start import start_learner_from
 
 PROBES_DIR = "probes"
 REPORT_FILE = "report.json"
@@ -74,6 +80,7 @@ class ExploitReport:
     defender: str
     steps: int
     seeds: int
+    start: str | None  # the attacker every probe started from (None: from scratch)
     against_apf: OutcomeCounts
     checkpoints: tuple[ProbeCheckpoint, ...]
 
@@ -93,22 +100,27 @@ class ExploitReport:
 
     def summary(self) -> str:
         best = self.best
-        return (f"{self.defender}: the best of {self.seeds} probe(s) of {self.steps:,} steps "
+        origin = "" if self.start is None else f" from {self.start}"
+        return (f"{self.defender}: the best of {self.seeds} probe(s){origin} of {self.steps:,} steps "
                 f"(seed {best.seed} at {best.env_steps:,}) wins {best.attacker_success:.1%} "
                 f"({best.counts.breach} breaches of {best.counts.episodes}); the defender holds "
                 f"APF at {self.against_apf.success_rate:.1%} (drop {self.drop:+.1%})")
 
     def as_dict(self) -> dict:
         return {"defender": self.defender, "steps": self.steps, "seeds": self.seeds,
+                "start": self.start,
                 "exploitability": self.exploitability, "best": self.best.as_dict(),
                 "success_vs_apf": self.against_apf.as_dict(), "drop": self.drop,
                 "checkpoints": [checkpoint.as_dict() for checkpoint in self.checkpoints]}
 
 
 def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
-                every: int | None = None, progress: Progress | None = None) -> ExploitReport:
-    """Train `seeds` fresh attacker SACs for `steps` env steps each against frozen `defender`,
-    evaluating each every `every` env steps and at its end; then the defender against APF."""
+                every: int | None = None, start: str | None = None,
+                progress: Progress | None = None) -> ExploitReport:
+    """Train `seeds` attacker SACs for `steps` env steps each against frozen `defender`, from
+    scratch or from the pool's learned attacker `start` (its weights, and its critics where it
+    has them), evaluating each every `every` env steps and at its end; then the defender
+    against APF."""
     from arboids.policies.snapshot import save_snapshot
 
     from .evaluation import CellSpec, evaluate_cells
@@ -119,11 +131,12 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
     if steps < 1 or seeds < 1 or (every is not None and not 0 < every <= steps):
         raise LeagueError(f"need steps >= 1, seeds >= 1 and 0 < every <= steps; got "
                           f"steps={steps}, seeds={seeds}, every={every}")
+    origin = None if start is None else pool.learned_member(league, start, "attacker")
     every = every or steps
     # Before RLlib's first learner would start Ray with its defaults (as `run_league`).
     connect_ray(log_to_driver=False)
     player = pool.player(league, member)
-    folder = league.directory / PROBES_DIR / f"{defender}-{steps}"
+    folder = league.directory / PROBES_DIR / f"{defender}-{steps}{f'-from-{start}' if start else ''}"
     shutil.rmtree(folder, ignore_errors=True)
     model = league.config.training.model.model_dump()
     checkpoints = []
@@ -133,6 +146,8 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
                                          seed_offset=SEED_OFFSET + seed, mode="latest",
                                          total_steps=steps)
             try:
+                if origin is not None:
+                    start_learner_from(league, algo, origin, "start")
                 mark = min(every, steps)
                 while algo.env_steps < steps:
                     algo.train()
@@ -155,7 +170,7 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
     evaluation = league.config.evaluation
     [apf] = evaluate_cells([CellSpec(player, Member("apf", "apf"))],
                            evaluation.snapshot_episodes, evaluation.seed, league.config.env)
-    report = ExploitReport(defender, steps, seeds, apf.counts, tuple(checkpoints))
+    report = ExploitReport(defender, steps, seeds, start, apf.counts, tuple(checkpoints))
     (folder / REPORT_FILE).write_text(json.dumps(report.as_dict(), indent=2))
     if progress is not None:
         progress(1.0, report.summary())

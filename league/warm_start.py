@@ -184,15 +184,22 @@ def apply(league: LeagueHandle, algo: LeagueSAC, side: str) -> str | None:
     member = start_member(league, side)
     if member is None:
         return None
+    start_learner_from(league, algo, member, f"init.{side}")
+    return member.name
+
+
+def start_learner_from(league: LeagueHandle, algo: LeagueSAC, member: PoolMember,
+                       where: str) -> None:
+    """Load `member`'s weights into `algo`'s learner (with its critics where it has them) and
+    hand them to the env runner; `where` names the setting in a refusal."""
     state = torch.load(league.path_of(member) / MODULE_FILE, weights_only=True, map_location="cpu")
     try:
         with_critics = load_weights(algo.learner_module(), state)
     except (RuntimeError, ValueError) as error:
-        raise LeagueError(f"init.{side}: member {member.name!r} does not fit this "
+        raise LeagueError(f"{where}: member {member.name!r} does not fit this "
                                   f"league's training.model: {error}") from None
     if not with_critics:
         logger.warning("the %s learner starts from %s, which has no critics: its critics start "
-                       "fresh", side, member.name)
+                       "fresh", algo.side, member.name)
     algo.push_learner_module()
-    logger.info("the %s learner starts from %s", side, member.name)
-    return member.name
+    logger.info("the %s learner starts from %s", algo.side, member.name)

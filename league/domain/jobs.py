@@ -90,6 +90,8 @@ class Exploit(_Params):
     every: int | None = Field(None, gt=0, le=MAX_ENV_STEPS, strict=True,
                               description="Evaluate each probe every this many env steps as "
                                           "well as at the end (default: at the end only).")
+    start: Name | None = Field(None, description="A learned attacker of the pool that every "
+                               "probe starts from (default: from scratch).")
 
     @field_validator("every")
     @classmethod

@@ -55,7 +55,7 @@ from ..storage.models import Job
 from . import Progress
 from .evaluations import check_evaluation
 from .leagues import LeagueHandle, list_leagues, open_league
-from .pool import get_member
+from .pool import get_member, learned_member
 
 JOBS_DIR = "jobs"
 JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
@@ -109,9 +109,11 @@ def _check_params(league: LeagueHandle, params: JobParams) -> None:
     match params:
         case Evaluate(member=member, against=against):
             check_evaluation(league, member, against)
-        case Exploit(defender=defender):
+        case Exploit(defender=defender, start=start):
             if get_member(league, defender).side != "defender":
                 raise LeagueError(f"{defender!r} is not a defender: the exploit probe needs a defender")
+            if start is not None:
+                learned_member(league, start, "attacker")
 
 
 def worker_command(league: LeagueHandle, job_id: str) -> list[str]:
@@ -220,10 +222,10 @@ def _run(league: LeagueHandle, params: JobParams, report: Progress):
             if not result.scripted:  # a scripted attacker's episodes are stored nowhere
                 update_ratings(league)  # its matches are evaluation matches like any other
             return result
-        case Exploit(defender=defender, steps=steps, seeds=seeds, every=every):
+        case Exploit(defender=defender, steps=steps, seeds=seeds, every=every, start=start):
             from ..probe import run_exploit
 
-            return run_exploit(league, defender, steps, seeds, every, report)
+            return run_exploit(league, defender, steps, seeds, every, start, report)
 
 
 @contextmanager

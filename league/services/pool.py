@@ -49,6 +49,14 @@ def get_member(league: LeagueHandle, name: str) -> PoolMember:
     return member
 
 
+def learned_member(league: LeagueHandle, name: str, side: str) -> PoolMember:
+    """Pool member `name`, refused unless it is of `side` and has weights (not scripted)."""
+    member = get_member(league, name)
+    if member.side != side or league.path_of(member) is None:
+        raise LeagueError(f"{name!r} is not a learned {side} of league {league.name!r}")
+    return member
+
+
 def register_snapshot(league: LeagueHandle, *, name: str, side: str, kind: str,
                       write: Callable[[Path], object], phase: int | None = None,
                       env_steps: int = 0, parent_id: int | None = None,

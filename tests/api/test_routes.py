@@ -79,6 +79,14 @@ def test_an_exploit_probe_needs_a_defender(client, auth, league):
     assert jobs.list_jobs(league) == []
 
 
+@pytest.mark.parametrize(("start", "status"), [("apf", 400), ("boids", 400), ("ghost", 404)])
+def test_an_exploit_probe_starts_only_from_a_learned_attacker(client, auth, league, start, status):
+    response = client.post("/jobs", json={"kind": "exploit", "defender": "boids", "steps": 10,
+                                          "start": start}, headers=auth)
+    assert response.status_code == status and start in response.json()["detail"]
+    assert jobs.list_jobs(league) == []
+
+
 def test_evaluating_an_unknown_member_is_a_404_before_any_job(client, auth, league):
     response = client.post("/evaluations", json={"member": "ghost"}, headers=auth)
     assert response.status_code == 404 and "ghost" in response.json()["detail"]

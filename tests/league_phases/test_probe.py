@@ -4,7 +4,8 @@ import json
 
 import pytest
 import torch
-from arboids.league import probe
+from arboids.league import phases, probe
+from arboids.league.errors import LeagueError
 from arboids.league.services import leagues, pool
 from arboids.policies.snapshot import load_module, read_meta
 from arboids.stats import OutcomeCounts
@@ -22,7 +23,7 @@ def checkpoint(seed: int, steps: int, breach: int) -> probe.ProbeCheckpoint:
 
 @pytest.mark.unit
 def test_the_report_names_the_strongest_checkpoint_not_the_last():
-    report = probe.ExploitReport("d", 100, 2, counts(0, 9), (
+    report = probe.ExploitReport("d", 100, 2, None, counts(0, 9), (
         checkpoint(0, 50, 6), checkpoint(0, 100, 1), checkpoint(1, 50, 3), checkpoint(1, 100, 6)))
     assert (report.best.seed, report.best.env_steps) == (0, 50)  # the earliest of a tie
     assert report.exploitability == 0.6
@@ -36,6 +37,7 @@ def probed(ray_local, tmp_path_factory):
     root = tmp_path_factory.mktemp("leagues")
     league = leagues.create_league(tiny_config(root, "probed", [
         {"side": "attacker", "env_steps": 200}]))
+    phases.run_phase(league, leagues.next_phase(league))  # a learned attacker to start from
     members = [m.name for m in pool.pool(league)]
     return league, members, probe.run_exploit(league, "boids", steps=400, seeds=2, every=200)
 
@@ -67,3 +69,24 @@ def test_the_report_is_kept_and_the_probes_stay_out_of_the_pool(probed):
     assert saved == json.loads(json.dumps(report.as_dict()))
     assert saved["exploitability"] == max(c.attacker_success for c in report.checkpoints)
     assert [m.name for m in pool.pool(league)] == members
+
+
+def test_a_probe_can_start_from_a_learned_attacker_of_the_pool(probed):
+    league, _, scratch = probed
+    report = probe.run_exploit(league, "boids", steps=200, start="attacker-p0-200")
+    [checkpoint] = report.checkpoints
+    assert report.start == "attacker-p0-200" and "-from-attacker-p0-200/" in checkpoint.snapshot
+    origin = load_module(league.path_of(pool.get_member(league, "attacker-p0-200")),
+                         "attacker").state_dict()
+
+    def distance(snapshot: str) -> float:  # the largest weight change from the start
+        state = load_module(league.directory / snapshot, "attacker").state_dict()
+        return max(float((state[key] - origin[key]).abs().max()) for key in origin)
+
+    # After the same 200 env steps (a few updates), the started probe is its start moved by a
+    # few learning rates; a probe from scratch is another network altogether.
+    from_scratch = next(c for c in scratch.checkpoints if (c.seed, c.env_steps) == (0, 200))
+    assert distance(checkpoint.snapshot) < 0.01 < 0.1 < distance(from_scratch.snapshot)
+    for scripted_or_defender in ("apf", "boids"):
+        with pytest.raises(LeagueError, match="not a learned attacker"):
+            probe.run_exploit(league, "boids", steps=200, start=scripted_or_defender)
