@@ -121,14 +121,19 @@ def test_a_request_without_the_token_is_refused_and_the_page_says_so(browser, ba
     assert httpx.get(f"{base_url}/jobs", params={"league": "tiny"}).json() == []
 
 
-def test_an_ensemble_is_created_from_the_form(browser, base_url):
-    _open(browser, f"{base_url}/ui/demo/pool")
+def _fill(browser, form: str, values: dict[str, str]) -> None:
+    """Keep the API token in the session and set the fields of `form` (a CSS selector)."""
     browser.execute_script("sessionStorage.setItem('arboids-api-token', arguments[0])", TOKEN)
     browser.execute_script("""
-        const form = document.querySelector("#ensemble-form");
-        form.elements.name.value = "from-the-form";
-        form.elements["weights.apf"].value = "3";
-        form.elements["weights.attacker-p1-2000"].value = "1";""")
+        const form = document.querySelector(arguments[0]);
+        for (const [name, value] of Object.entries(arguments[1])) form.elements[name].value = value;""",
+        form, values)
+
+
+def test_an_ensemble_is_created_from_the_form(browser, base_url):
+    _open(browser, f"{base_url}/ui/demo/pool")
+    _fill(browser, "#ensemble-form", {"name": "from-the-form", "weights.apf": "3",
+                                      "weights.attacker-p1-2000": "1"})
     assert _submit(browser, "#ensemble-form") == "Ensemble from-the-form created. Reload to use it"
     listed = httpx.get(f"{base_url}/ensembles", params={"league": "demo"}).json()
     assert {"name": "from-the-form", "mixture": {"apf": 0.75, "attacker-p1-2000": 0.25}} in listed
@@ -136,12 +141,7 @@ def test_an_ensemble_is_created_from_the_form(browser, base_url):
 
 def test_the_probe_forms_checkpoints_reach_the_api(browser, base_url):
     _open(browser, f"{base_url}/ui/tiny")
-    browser.execute_script("sessionStorage.setItem('arboids-api-token', arguments[0])", TOKEN)
-    browser.execute_script("""
-        const form = document.querySelector("#exploit-form");
-        form.elements.steps.value = "100";
-        form.elements.seeds.value = "2";
-        form.elements.every.value = "200";""")
+    _fill(browser, "#exploit-form", {"steps": "100", "seeds": "2", "every": "200"})
     line = _submit(browser, "#exploit-form")
     assert line.startswith("Refused (422)") and "every" in line and "exceeds steps" in line, line
     assert httpx.get(f"{base_url}/jobs", params={"league": "tiny"}).json() == []
