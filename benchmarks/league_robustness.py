@@ -10,7 +10,8 @@ snapshot), beside Boids, against
   with the same weights as one it met is left out: two leagues from the same start and seed
   are identical until their configs first make a difference);
 - "mixture": APF at half weight and the held-out attackers sharing the other half;
-- "probe": the exploit probes under each league's `probes/` (`arboids league exploit`).
+- "probe": the strongest checkpoint of each exploit probe run under each league's `probes/`
+  (`arboids league exploit`, as its report.json names it).
 Every cell plays the same episodes (one seed for all), so two defenders are compared on the
 same initial states. A group's success pools its attackers' episodes (equal episodes per
 attacker, so it is their mean), with a Wilson 95% interval.
@@ -29,6 +30,7 @@ import numpy as np
 from arboids.envs import EnvConfig
 from arboids.envs.outcomes import Outcome
 from arboids.envs.rollout import play
+from arboids.league.probe import PROBES_DIR, REPORT_FILE
 from arboids.league.services import leagues, pool
 from arboids.policies.controllers import controller_for
 from arboids.policies.snapshot import MODULE_FILE, read_meta, resolve_snapshot
@@ -58,9 +60,12 @@ def league_players(directory: Path) -> tuple[list[Player], list[Player], list[Pl
     final = [m for m in defenders if m.phase is not None][-1:]
     attackers = [player(m) for m in pool.pool(league, "attacker") if m.path is not None
                  and m.phase is not None]
-    probes = [Player(f"{name}/probe:{p.name}", read_meta(resolve_snapshot(p, "attacker"))["kind"],
-                     str(p.resolve()))
-              for p in sorted((league.directory / "probes").glob("*")) if p.is_dir()]
+    # Each probe run's strongest checkpoint, as its report names it.
+    bests = [json.loads(report.read_text())["best"]["snapshot"]
+             for report in sorted((league.directory / PROBES_DIR).glob(f"*/{REPORT_FILE}"))]
+    probes = [Player(f"{name}/probe:{best}", read_meta(resolve_snapshot(path, "attacker"))["kind"],
+                     str(path.resolve()))
+              for best in bests for path in [league.directory / best]]
     return [player(m) for m in start + final], attackers, probes
 
 

@@ -29,9 +29,9 @@ import json
 import shutil
 from dataclasses import dataclass
 
+from arboids.policies.controllers import Member
 from tqdm import tqdm
 
-from arboids.policies.controllers import Member
 from arboids.ray_connect import connect_ray
 from arboids.stats import OutcomeCounts
 

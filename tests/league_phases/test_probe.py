@@ -8,8 +8,9 @@ from arboids.league import phases, probe
 from arboids.league.errors import LeagueError
 from arboids.league.services import leagues, pool
 from arboids.policies.snapshot import load_module, read_meta
-from arboids.stats import OutcomeCounts
 from tiny_league import tiny_config
+
+from arboids.stats import OutcomeCounts
 
 
 def counts(breach: int, capture: int, episodes: int = 10) -> OutcomeCounts:
