@@ -87,7 +87,7 @@ def test_the_cli_and_the_api_queue_the_same_job_row(client, auth, league, root, 
     assert cli.exit_code == 0, cli.output
     [cli_row, api_row] = jobs.list_jobs(league)
     assert (cli_row.kind, cli_row.params) == (api_row.kind, api_row.params) \
-        == ("exploit", {"defender": "boids", "steps": 50, "seeds": 1, "every": None})
+        == ("exploit", {"defender": "boids", "steps": 50, "seeds": 1, "every": None, "start": None})
     assert cli_row.id in cli.output and cli_row.status == "queued"
 
 
