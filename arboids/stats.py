@@ -27,6 +27,12 @@ class OutcomeCounts:
     def success_rate(self) -> float:
         return self.successes / self.episodes if self.episodes else float("nan")
 
+    @property
+    def attacker_success_rate(self) -> float:
+        """The attacker wins by reaching the target or, under the release rule, by getting past
+        every defender; a collision is the defenders' loss, not the attacker's win."""
+        return (self.breach + self.passed) / self.episodes if self.episodes else float("nan")
+
     def ci95(self) -> tuple[float, float]:
         return wilson_interval(self.successes, self.episodes)
 

@@ -137,9 +137,7 @@ def record_snapshot_evaluations(league: LeagueHandle, module: RLModule, side: st
             "league_steps": league.config.steps_before(phase_index) + phase_steps,
             "against": against, "opponent": opponent.member_id, "episodes": counts.episodes,
             "defender_success": counts.success_rate,
-            # The attacker wins by reaching the target or, under the release rule, by getting
-            # past every defender; a collision is the defenders' loss, not the attacker's win.
-            "attacker_success": (counts.breach + counts.passed) / counts.episodes,
+            "attacker_success": counts.attacker_success_rate,
             **{name: getattr(counts, name) for name in OUTCOMES}})
     append_rows(league.directory / EVALUATIONS_FILE, EVALUATION_COLUMNS, rows)
     return rows

@@ -49,12 +49,6 @@ REPORT_FILE = "report.json"
 SEED_OFFSET = 7919
 
 
-def attacker_success(counts: OutcomeCounts) -> float:
-    """The attacker wins by reaching the target or, under the release rule, by getting past
-    every defender; a collision is the defenders' loss, not the attacker's win."""
-    return (counts.breach + counts.passed) / counts.episodes
-
-
 @dataclass(frozen=True)
 class ProbeCheckpoint:
     """One probe's weights after `env_steps`, and the defender's episodes against them."""
@@ -66,7 +60,7 @@ class ProbeCheckpoint:
 
     @property
     def attacker_success(self) -> float:
-        return attacker_success(self.counts)
+        return self.counts.attacker_success_rate
 
     def as_dict(self) -> dict:
         return {"seed": self.seed, "env_steps": self.env_steps, "snapshot": self.snapshot,
