@@ -111,11 +111,16 @@ def main(argv: list[str] | None = None) -> int:
         defenders += own
     attackers = [apf] + [a for _, learned, probes in found.values() for a in learned + probes]
 
+    # Leagues from the same start share a `defender-init` with the same weights: it plays once.
+    played: dict[tuple[str, str], np.ndarray] = {}
     won = {}
     for defender in defenders:
+        weights = digest(defender) if defender.path else defender.label
         for attacker in attackers:
-            won[(defender.label, attacker.label)] = successes(env, defender, attacker,
-                                                              args.episodes, args.seed)
+            key = (weights, attacker.label)
+            if key not in played:
+                played[key] = successes(env, defender, attacker, args.episodes, args.seed)
+            won[(defender.label, attacker.label)] = played[key]
             print(f"  {defender.label:34s} vs {attacker.label:40s} "
                   f"{won[(defender.label, attacker.label)].mean():6.1%}", file=sys.stderr)
 
