@@ -13,10 +13,13 @@
 # 40k (docs/results.md). Defender phases of 100k: the warm-started defender keeps its critics, so
 # it fine-tunes from its first update. The ensemble run of docs/results.md is this file with
 # `name: day-mixture` and the defender_sampling line uncommented.
-# - Snapshots are Polyak averages of the learner's weights over about 20k env steps
-#   (sac.eval_polyak): on quick.yaml's recipe they swing less and dip less deeply than the raw
-#   weights (docs/results.md). alpha starts at 0.01, near where a trained run ends, not
-#   at 1.0, which would first pull the warm-started actor towards noise.
+# - Snapshots are Polyak averages of the defender's weights over about 100k env steps, a whole
+#   defender phase (sac.eval_polyak: 0.99), and its actor learns at 3e-5, as in the main job.
+#   The raw weights cross APF's breach line and back within 20k env steps; averaged over 20k
+#   (0.95), three seeds of six ended below 0.6 against APF; over 100k the snapshots hold it
+#   (docs/robustness.md, "Averaged snapshots: the day league keeps APF"). alpha starts at 0.01,
+#   near where a trained run ends, not at 1.0, which would first pull the warm-started actor
+#   towards noise.
 name: day
 root: ../leagues   # relative paths in a config are relative to its folder
 env:
@@ -69,18 +72,18 @@ training:
   # quick.yaml's recipe, so that the start's weights fit and act as they were trained.
   model: {hidden: 128, a_drl: residual, critic_action: executed, theta_detached: true,
           theta_init: 0.5, theta_min: 0.2, critic_layer_norm: true}
-  sac: {actor_lr: 3.0e-4, critic_lr: 3.0e-4, alpha_lr: 3.0e-4, theta_lr: 3.0e-5,
+  sac: {actor_lr: 3.0e-5, critic_lr: 3.0e-4, alpha_lr: 3.0e-4, theta_lr: 3.0e-5,
         batch_size: 256, buffer_size: 500000, warmup_steps: 5000, warmup_actions: policy,
-        updates_per_step: 0.25, initial_alpha: 0.01, eval_polyak: 0.95}
+        updates_per_step: 0.25, initial_alpha: 0.01, eval_polyak: 0.99}
   curriculum: {enabled: false}
   # 50 episodes at once: an iteration is then exactly 1,000 env steps, so that the phases and
   # snapshots end where they say (a league refuses lengths that are not whole iterations).
   # Compiled: the SAC step ran 2x as fast end to end as eager on the 2-core box
   # (docs/benchmarks.md), which pays back the first compile within the first phase.
   runners: {envs_per_runner: 50, rollout_fragment_length: 1, compile: true}
-# The attacker learns as a fresh learner does (temperature 1, uniform warm-up actions, raw weights
-# in its snapshots), not with the fine-tuning defender's settings, under which learned attackers
-# found nothing (docs/league.md).
-attacker_sac: {initial_alpha: 1.0, warmup_actions: uniform, eval_polyak: 0.0}
+# The attacker learns as a fresh learner does (quick.yaml's learning rate, temperature 1, uniform
+# warm-up actions, raw weights in its snapshots), not with the fine-tuning defender's settings,
+# under which learned attackers found nothing (docs/league.md).
+attacker_sac: {actor_lr: 3.0e-4, initial_alpha: 1.0, warmup_actions: uniform, eval_polyak: 0.0}
 init:
   defender: pretrained:arboids-zoo
