@@ -107,6 +107,26 @@ def test_the_shipped_arboids_defender_loads_weights_only_and_is_small():
     assert controller(obs.defender).shape == (4, 3, 2)
 
 
+SHIPPED = sorted(path.name for path in (Path(__file__).resolve().parents[2] / "policies" /
+                                        "pretrained").iterdir())
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_defender_loads_by_name_and_plays(name):
+    defender = Member.named(f"pretrained:{name}", "defender")
+    _, obs = core.reset(EnvConfig(), np.random.default_rng(2), 4)
+    actions = defender.controller("defender")(obs.defender)
+    assert actions.shape == (4, 3, 2) and np.all(np.abs(actions) <= 1.0)
+    assert json.loads((Path(defender.path) / "meta.json").read_text())["side"] == "defender"
+
+
+@pytest.mark.parametrize("name", ["arboids-zoo", "arboids-league"])
+def test_the_league_ready_defenders_ship_with_their_critics(name):
+    # A league warm-starts from these and fine-tunes from its first update with their critics.
+    weights = torch.load(shipped_policy(name) / "module.pt", weights_only=True)
+    assert any(key.startswith("qf") for key in weights) and any(key.startswith("pi") for key in weights)
+
+
 def test_a_name_stands_for_a_scripted_member_or_a_learned_one_by_its_directory(tmp_path):
     weave = Member.named("weave:amplitude=0.9,wavelength=8..12", "attacker")
     assert (weave.kind, weave.path, dict(weave.params)) == ("weave", None,
