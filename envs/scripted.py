@@ -14,8 +14,9 @@ inside the 15 m target circle and must reach out to within 5 m of an attacker th
 than they are (agility L), and that only senses them within 15 m. So every zoo strategy heads
 for the target and differs in how it treats the defenders it senses: ignore them (rush), be
 hard to predict (weave), bend away (evade), circle the target until the way is clear (orbit),
-come in from the side (feint), be pushed by a potential field of other gains (repulse), or
-sidestep at the last moment (juke). None of them was ever a training opponent before the zoo.
+come in from the side (feint), be pushed by a potential field of other gains (repulse),
+sidestep at the last moment (juke), or creep in so that the defenders come out to it, then
+sidestep and outrun them (lure). None of them was a training opponent before it joined the zoo.
 """
 
 from __future__ import annotations
@@ -179,6 +180,26 @@ def juke(obs: np.ndarray, p: np.ndarray) -> np.ndarray:
     return steer(np.where(near < trigger, sidestep, bearing))
 
 
+def lure(obs: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Draw the defenders out: creep in from `standoff` m, sidestep the first one, then run.
+
+    Between `standoff` and `commit` m from the target the attacker closes at `creep` throttle
+    while no defender is sensed, or while the nearest is still ahead of it beyond `trigger` m:
+    the defenders come out to meet it, far from the point they guard. A defender within
+    `trigger` m gets juke's sidestep at full throttle; one that is beside or behind it, or a
+    target within `commit` m, a full-throttle run at the target. It is the route the learned
+    exploiters found (docs/zoo.md).
+    """
+    distance, bearing = _target(obs)
+    standoff, commit, creep, trigger, angle = p[:, 0], p[:, 1], p[:, 2], p[:, 3], p[:, 4]
+    near, near_bearing = _nearest(obs)
+    ahead = np.abs(_wrap(near_bearing - bearing)) < np.pi / 3
+    waiting = (distance < standoff) & (distance > commit) & (
+        ~np.isfinite(near) | (ahead & (near >= trigger)))
+    sidestep = near_bearing + _away_from(near_bearing, bearing) * angle
+    return steer(np.where(near < trigger, sidestep, bearing), np.where(waiting, creep, 1.0))
+
+
 SCRIPTED: dict[str, ScriptedPolicy] = {policy.kind: policy for policy in (
     ScriptedPolicy("boids", "defender", boids, {}),
     ScriptedPolicy("apf", "attacker", apf, {}),
@@ -193,6 +214,9 @@ SCRIPTED: dict[str, ScriptedPolicy] = {policy.kind: policy for policy in (
     ScriptedPolicy("repulse", "attacker", repulse,
                    {"attraction": (0.05, 0.3), "gain": (300.0, 6000.0), "reach": (10.0, 15.0)}),
     ScriptedPolicy("juke", "attacker", juke, {"trigger": (6.0, 11.0), "angle": (1.2, 2.2)}),
+    ScriptedPolicy("lure", "attacker", lure,
+                   {"standoff": (42.0, 55.0), "commit": (20.0, 30.0), "creep": (0.0, 0.08),
+                    "trigger": (12.0, 15.0), "angle": (1.4, 2.0)}),
 )}
 ZOO = tuple(kind for kind, policy in SCRIPTED.items() if policy.side == "attacker" and policy.params)
 MAX_PARAMS = max(len(policy.params) for policy in SCRIPTED.values())

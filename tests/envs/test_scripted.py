@@ -93,6 +93,21 @@ def test_a_juke_sidesteps_only_inside_its_trigger():
     assert turn_of(actions("juke", inside, trigger=9.0, angle=1.6)) < -0.5
 
 
+def test_a_lure_creeps_in_its_band_sidesteps_inside_its_trigger_and_runs_once_past():
+    lure = dict(standoff=50.0, commit=25.0, creep=0.05, trigger=13.0, angle=1.6)
+    far, waiting = attacker_obs((60.0, 0.0)), attacker_obs((40.0, 0.0))
+    assert actions("lure", far, **lure) == pytest.approx([1.0, 1.0])  # full ahead until the band
+    creeping = actions("rush", waiting, throttle=0.05, aim_off=0.0)  # straight on, barely moving
+    assert actions("lure", waiting, **lure) == pytest.approx(creeping)
+    coming = attacker_obs((40.0, 0.0), [(14.5, 0.1)])  # a defender ahead, outside the trigger
+    assert actions("lure", coming, **lure) == pytest.approx(creeping)
+    close = actions("lure", attacker_obs((40.0, 0.0), [(8.0, 0.1)]), **lure)
+    assert turn_of(close) < -0.5 and close.max() == pytest.approx(1.0)  # away from it, at full thrust
+    past = attacker_obs((40.0, 0.0), [(14.0, 2.5)])  # the defender is behind it now: run
+    assert actions("lure", past, **lure) == pytest.approx([1.0, 1.0])
+    assert actions("lure", attacker_obs((20.0, 0.0)), **lure) == pytest.approx([1.0, 1.0])
+
+
 def test_a_repulse_field_pushes_away_from_a_defender_ahead():
     ahead_left = attacker_obs((40.0, 0.0), [(8.0, 0.3)])
     assert turn_of(actions("repulse", ahead_left, attraction=0.1, gain=3000.0, reach=14.0)) < 0
