@@ -2,11 +2,13 @@
 # the paper's five alternating phases (defender first), warm-started from a trained quick.yaml
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
-# The start is the shipped zoo-trained ARBoids with its critics (pretrained:arboids-zoo,
-# docs/robustness.md). The day league's results in docs/results.md were measured from a
-# 250k-step quick.yaml run without the critics' LayerNorm and without the zoo (the file as of
-# commit ae3e1c1); from this start it is the robustness league: the zoo in the pool under PFSP,
-# the gauntlet beside APF on every defender snapshot.
+# The start is the shipped defender that holds the lure, with its critics
+# (pretrained:arboids-lure, docs/robustness.md). The three-seed figures of docs/robustness.md
+# ("Averaged snapshots: the day league keeps APF") were measured from pretrained:arboids-zoo
+# and without the lure in the zoo (the file as of commit e1469d5); the older ones of
+# docs/results.md from a 250k-step quick.yaml run without the zoo (commit ae3e1c1). It is the
+# robustness league: the zoo in the pool under PFSP, the gauntlet beside APF on every defender
+# snapshot.
 #     arboids league start configs/league-day.yaml
 #
 # Attacker phases of 80k steps: a fresh attacker SAC beats APF against a trained defender after
@@ -51,6 +53,7 @@ zoo:
   - {kind: feint}
   - {kind: repulse}
   - {kind: juke}
+  - {kind: lure}
 # Evaluation only: each strategy with fixed parameters outside its default ranges, so that no
 # learner has met them; the two feints and the wide orbit are the ones Boids loses most to
 # (docs/robustness.md). Every defender snapshot plays them on the evaluation seeds.
@@ -86,4 +89,4 @@ training:
 # under which learned attackers found nothing (docs/league.md).
 attacker_sac: {actor_lr: 3.0e-4, initial_alpha: 1.0, warmup_actions: uniform, eval_polyak: 0.0}
 init:
-  defender: pretrained:arboids-zoo
+  defender: pretrained:arboids-lure

@@ -2,7 +2,7 @@
 # Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
 # frozen pool, then a 20-episode cross-play matrix, the ratings, and every defender snapshot
 # against APF and the gauntlet with the champion they give.
-# - The defender starts from the shipped zoo-trained ARBoids (pretrained:arboids-zoo:
+# - The defender starts from the shipped defender that holds the lure (pretrained:arboids-lure:
 #   docs/robustness.md says how it was made and what it scores) with its critics, and fine-tunes
 #   as it was trained: quick.yaml's model with LayerNorm critics, alpha near where its run
 #   ended (not 1.0, which would first pull the actor toward noise) and its own actions during
@@ -32,6 +32,7 @@ zoo:
   - {kind: feint}
   - {kind: repulse}
   - {kind: juke}
+  - {kind: lure}
 gauntlet:   # configs/league-day.yaml's first three: the ones Boids loses most to
   - {name: g-feint-near, kind: feint, params: {offset: 12.0, commit: 40.0, side: 1.0}}
   - {name: g-feint-wide, kind: feint, params: {offset: 40.0, commit: 40.0, side: -1.0}}
@@ -52,4 +53,4 @@ training:
   # snapshots end where they say (a league refuses lengths that are not whole iterations).
   runners: {envs_per_runner: 50, rollout_fragment_length: 1}
 init:
-  defender: pretrained:arboids-zoo   # shipped with the package (policies/pretrained/)
+  defender: pretrained:arboids-lure   # shipped with the package (policies/pretrained/)
