@@ -83,18 +83,20 @@ def current_defender(league: LeagueHandle) -> str:
 
 def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict], seed_offset: int,
                           win_history: dict | None = None, mode: str | None = None,
-                          total_steps: int | None = None):
+                          total_steps: int | None = None, sac: dict | None = None):
     """The training engine for a learner of `side` against `opponents` (the frozen pool).
 
     The learner's curriculum spans `total_steps`: by default every env step this side takes
     over the league's phases, so it runs on from phase to phase. `mode` overrides the league's
-    opponent sampling (the exploit probe has one opponent).
+    opponent sampling (the exploit probe has one opponent), `sac` values of its SAC settings.
     """
     from arboids.training.algorithm import build_algorithm
 
     config = league.config
     settings = config.training_for(side)
-    settings = settings.model_copy(update={"seed": settings.seed + seed_offset})
+    settings = settings.model_copy(update={
+        "seed": settings.seed + seed_offset,
+        "sac": settings.sac.model_validate({**settings.sac.model_dump(), **(sac or {})})})
     sampling = config.sampling_for(side)
     mode = mode or sampling.mode
     ensemble = None

@@ -14,7 +14,8 @@ success of the strongest probe found, not of the last.
 
 A probe may start from a learned attacker of the pool (`start`) instead of from scratch: the
 league's strongest attacker has found a way through once, and a probe from it looks for the
-next one where it left off.
+next one where it left off. Such a probe fine-tunes its start (`FINE_TUNING`), and the start
+itself is its first checkpoint (env steps 0), so the report is never below what it began as.
 
 Each checkpoint's snapshot is kept in `probes/<defender>-<steps>[-from-<start>]/s<seed>-<env
 steps>/`, ready for `arboids league import`, with `report.json` beside them; a rerun replaces
@@ -47,6 +48,11 @@ REPORT_FILE = "report.json"
 # Added to the league's training seed, so that a probe's draws are not those of the league's
 # own attacker learner; probe seed k adds k more.
 SEED_OFFSET = 7919
+# A probe from a learned attacker fine-tunes it, with these values of `training.sac` (the
+# fine-tuning learner's) in place of `attacker_sac`'s. With a fresh learner's temperature 1 and
+# uniform warm-up actions, a probe from an attacker that won 0.435 against arboids-lure won
+# nothing after 20k env steps; with the fine-tuning values it won 0.605 (docs/robustness.md).
+FINE_TUNING = ("initial_alpha", "warmup_actions")
 
 
 @dataclass(frozen=True)
@@ -126,6 +132,8 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
         raise LeagueError(f"need steps >= 1, seeds >= 1 and 0 < every <= steps; got "
                           f"steps={steps}, seeds={seeds}, every={every}")
     origin = None if start is None else pool.learned_member(league, start, "attacker")
+    fine_tuning = None if origin is None else {
+        key: getattr(league.config.training.sac, key) for key in FINE_TUNING}
     every = every or steps
     # Before RLlib's first learner would start Ray with its defaults (as `run_league`).
     connect_ray(log_to_driver=False)
@@ -134,14 +142,24 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
     shutil.rmtree(folder, ignore_errors=True)
     model = league.config.training.model.model_dump()
     checkpoints = []
+
+    def checkpoint(seed: int, algo) -> None:
+        snapshot = folder / f"s{seed}-{algo.env_steps}"
+        save_snapshot(algo.policy_module(), "attacker_sac", model, snapshot,
+                      probe_of=defender, env_steps=algo.env_steps)
+        counts = curves.evaluate_learner(league, algo.policy_module(), "attacker", player)
+        checkpoints.append(ProbeCheckpoint(
+            seed, algo.env_steps, str(snapshot.relative_to(league.directory)), counts))
+
     with tqdm(total=seeds * steps, unit="step", leave=False, desc=f"exploit {defender}") as bar:
         for seed in range(seeds):
             algo = build_phase_algorithm(league, "attacker", opponents_of(league, "attacker", [defender]),
                                          seed_offset=SEED_OFFSET + seed, mode="latest",
-                                         total_steps=steps)
+                                         total_steps=steps, sac=fine_tuning)
             try:
                 if origin is not None:
                     start_learner_from(league, algo, origin, "start")
+                    checkpoint(seed, algo)  # the start itself: a probe is at least what it began as
                 mark = min(every, steps)
                 while algo.env_steps < steps:
                     algo.train()
@@ -153,12 +171,7 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
                     if algo.env_steps < mark:
                         continue
                     mark = min(mark + every, steps)
-                    snapshot = folder / f"s{seed}-{algo.env_steps}"
-                    save_snapshot(algo.policy_module(), "attacker_sac", model, snapshot,
-                                  probe_of=defender, env_steps=algo.env_steps)
-                    counts = curves.evaluate_learner(league, algo.policy_module(), "attacker", player)
-                    checkpoints.append(ProbeCheckpoint(
-                        seed, algo.env_steps, str(snapshot.relative_to(league.directory)), counts))
+                    checkpoint(seed, algo)
             finally:
                 algo.stop()
     evaluation = league.config.evaluation

@@ -37,7 +37,7 @@ def test_the_report_names_the_strongest_checkpoint_not_the_last():
 def probed(ray_local, tmp_path_factory):
     root = tmp_path_factory.mktemp("leagues")
     league = leagues.create_league(tiny_config(root, "probed", [
-        {"side": "attacker", "env_steps": 200}]))
+        {"side": "attacker", "env_steps": 200}], attacker_sac={"initial_alpha": 0.5}))
     phases.run_phase(league, leagues.next_phase(league))  # a learned attacker to start from
     members = [m.name for m in pool.pool(league)]
     return league, members, probe.run_exploit(league, "boids", steps=400, seeds=2, every=200)
@@ -75,7 +75,9 @@ def test_the_report_is_kept_and_the_probes_stay_out_of_the_pool(probed):
 def test_a_probe_can_start_from_a_learned_attacker_of_the_pool(probed):
     league, _, scratch = probed
     report = probe.run_exploit(league, "boids", steps=200, start="attacker-p0-200")
-    [checkpoint] = report.checkpoints
+    # The start itself is checkpoint 0, then the fine-tuned probe.
+    start, checkpoint = report.checkpoints
+    assert (start.env_steps, checkpoint.env_steps) == (0, 200)
     assert report.start == "attacker-p0-200" and "-from-attacker-p0-200/" in checkpoint.snapshot
     origin = load_module(league.path_of(pool.get_member(league, "attacker-p0-200")),
                          "attacker").state_dict()
@@ -87,7 +89,29 @@ def test_a_probe_can_start_from_a_learned_attacker_of_the_pool(probed):
     # After the same 200 env steps (a few updates), the started probe is its start moved by a
     # few learning rates; a probe from scratch is another network altogether.
     from_scratch = next(c for c in scratch.checkpoints if (c.seed, c.env_steps) == (0, 200))
+    assert distance(start.snapshot) == 0.0
     assert distance(checkpoint.snapshot) < 0.01 < 0.1 < distance(from_scratch.snapshot)
     for scripted_or_defender in ("apf", "boids"):
         with pytest.raises(LeagueError, match="not a learned attacker"):
             probe.run_exploit(league, "boids", steps=200, start=scripted_or_defender)
+
+
+def test_a_started_probe_fine_tunes_with_the_fine_tuning_learners_settings(probed, monkeypatch):
+    # From scratch a probe learns as `attacker_sac` says (a fresh learner); from a start it takes
+    # `training.sac`'s temperature and warm-up, which keep the route it starts with.
+    league, _, _ = probed
+    alphas = []
+
+    def spy(*args, **kwargs):
+        algo = phases.build_phase_algorithm(*args, **kwargs)
+        sac = algo.config.arboids_train_config["training"]["sac"]
+        alphas.append((sac["initial_alpha"], sac["warmup_actions"]))
+        return algo
+
+    monkeypatch.setattr(probe, "build_phase_algorithm", spy)
+    probe.run_exploit(league, "boids", steps=200)
+    probe.run_exploit(league, "boids", steps=200, start="attacker-p0-200")
+    tuning = league.config.training.sac
+    assert tuning.initial_alpha != 0.5
+    assert alphas == [(0.5, league.config.training_for("attacker").sac.warmup_actions),
+                      (tuning.initial_alpha, tuning.warmup_actions)]
