@@ -94,9 +94,10 @@ def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict]
 
     config = league.config
     settings = config.training_for(side)
-    settings = settings.model_copy(update={
-        "seed": settings.seed + seed_offset,
-        "sac": settings.sac.model_validate({**settings.sac.model_dump(), **(sac or {})})})
+    update = {"seed": settings.seed + seed_offset}
+    if sac:  # values of a validated SACSettings (the probe's `FINE_TUNING`), so no re-validation
+        update["sac"] = settings.sac.model_copy(update=sac)
+    settings = settings.model_copy(update=update)
     sampling = config.sampling_for(side)
     mode = mode or sampling.mode
     ensemble = None
