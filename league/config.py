@@ -81,12 +81,21 @@ class PhaseConfig(_Section):
         "current defender (its newest snapshot, else its start) and is thrown away after the "
         "phase, so that each round looks for the defender's weaknesses afresh; its snapshots "
         "(exploiter-pI-STEPS) join the attacker pool like any other.")
+    start: Name | None = Field(
+        None, description="learner: exploiter only. A learned attacker of the pool (an "
+        "imported one, or an earlier exploiter's snapshot) that this exploiter fine-tunes "
+        "instead of starting from scratch, with training.sac's initial_alpha and "
+        "warmup_actions in place of attacker_sac's, as a started exploit probe does; it must "
+        "be in the pool when the phase starts.")
 
     @model_validator(mode="after")
     def _exploiters_attack(self):
         if self.learner == "exploiter" and self.side != "attacker":
             raise ValueError("learner: exploiter is an attacker that exploits the current "
                              "defender; a defender phase has the main learner only")
+        if self.start is not None and self.learner != "exploiter":
+            raise ValueError("start names where an exploiter begins; the main learners start "
+                             "from `init`")
         return self
 
     @model_validator(mode="after")

@@ -44,6 +44,12 @@ if TYPE_CHECKING:
     from arboids.training.algorithm import LeagueSAC
 
 EXPLOITER = "exploiter"  # the name prefix of exploiter learners and their snapshots
+# An attacker that starts from a learned attacker fine-tunes it, with these values of
+# `training.sac` (the fine-tuning learner's) in place of `attacker_sac`'s. With a fresh
+# learner's temperature 1 and uniform warm-up actions, a probe from an attacker that won 0.435
+# against arboids-lure won nothing after 20k env steps; with the fine-tuning values it won
+# 0.605 (docs/robustness.md, "The exploiters' route, and the lure").
+FINE_TUNING = ("initial_alpha", "warmup_actions")
 LEARNERS_DIR = "learners"
 POINTER_FILE = "latest.json"
 
@@ -81,6 +87,11 @@ def current_defender(league: LeagueHandle) -> str:
     return "boids" if member is None else member.name
 
 
+def fine_tuning(league: LeagueHandle) -> dict:
+    """The SAC values an attacker that fine-tunes a start learns with (`FINE_TUNING`)."""
+    return {key: getattr(league.config.training.sac, key) for key in FINE_TUNING}
+
+
 def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict], seed_offset: int,
                           win_history: dict | None = None, mode: str | None = None,
                           total_steps: int | None = None, sac: dict | None = None):
@@ -95,7 +106,7 @@ def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict]
     config = league.config
     settings = config.training_for(side)
     update = {"seed": settings.seed + seed_offset}
-    if sac:  # values of a validated SACSettings (the probe's `FINE_TUNING`), so no re-validation
+    if sac:  # values of a validated SACSettings (`fine_tuning`), so no re-validation
         update["sac"] = settings.sac.model_copy(update=sac)
     settings = settings.model_copy(update=update)
     sampling = config.sampling_for(side)
@@ -199,11 +210,13 @@ def _register(league: LeagueHandle, algo, side: str, phase_index: int, phase_ste
     except NotFound:
         pass
     kind = learner_kind(league, side)
-    # A warm-started learner's first snapshot descends from its start; an exploiter starts
-    # from scratch, and is nobody's parent.
-    parent = None
+    # A warm-started learner's first snapshot descends from its start, and a started
+    # exploiter's from the member it fine-tunes; a fresh exploiter's has no parent.
+    parent, start = None, league.config.phases[phase_index].start
     if name.startswith(f"{side}-"):
         parent = pool.latest_snapshot(league, side) or start_member(league, side)
+    elif start is not None:
+        parent = pool.get_member(league, start)
     module, model = algo.policy_module(), league.config.training.model.model_dump()
     pool.register_snapshot(
         league, name=name, side=side, kind=kind,
@@ -222,27 +235,33 @@ def start_learner(league: LeagueHandle, learner: str,
     replay and counters. A new main learner is fresh, or starts from its warm start when the
     config names one (`warm_start.apply`), so a resumed league never re-applies the start. An
     exploiter is always fresh, plays the current defender alone, and its curriculum spans its
-    own phase.
+    own phase; one whose phase names a `start` fine-tunes that pool member instead.
     """
-    from .warm_start import apply
+    from .warm_start import apply, start_learner_from
 
     side = side_of(learner)
     pointer = Pointer.read(league, learner)
     history = pointer.win_history if pointer else {}
+    plan = league.config.phases[phase_index]
+    origin = None
     if learner == side:
         algo = build_phase_algorithm(league, side, opponents_of(league, side),
                                      seed_offset=1000 * phase_index, win_history=history)
     else:
+        if plan.start is not None:
+            origin = pool.learned_member(league, plan.start, "attacker")
         algo = build_phase_algorithm(
             league, side, opponents_of(league, side, [current_defender(league)]),
             seed_offset=1000 * phase_index, win_history=history, mode="latest",
-            total_steps=league.config.phases[phase_index].env_steps)
+            total_steps=plan.env_steps, sac=None if origin is None else fine_tuning(league))
     try:
         if pointer is not None:
             algo.restore_from_path(str(pointer.checkpoint_path(league)))
         elif learner == side:  # its warm start, or else its prior start (they exclude each other)
             apply(league, algo, side)
             algo.start_at_prior()
+        elif origin is not None:
+            start_learner_from(league, algo, origin, f"phases.{phase_index}.start")
     except BaseException:
         algo.stop()
         raise

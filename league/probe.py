@@ -14,7 +14,7 @@ success of the strongest probe found, not of the last.
 
 A probe may start from a learned attacker of the pool (`start`) instead of from scratch: the
 league's strongest attacker has found a way through once, and a probe from it looks for the
-next one where it left off. Such a probe fine-tunes its start (`FINE_TUNING`), and the start
+next one where it left off. Such a probe fine-tunes its start (`phases.FINE_TUNING`), and the start
 itself is its first checkpoint (env steps 0), so the report is never below what it began as.
 
 Each checkpoint's snapshot is kept in `probes/<defender>-<steps>[-from-<start>]/s<seed>-<env
@@ -38,7 +38,7 @@ from arboids.stats import OutcomeCounts
 
 from . import curves
 from .errors import LeagueError
-from .phases import build_phase_algorithm, opponents_of
+from .phases import build_phase_algorithm, fine_tuning, opponents_of
 from .services import Progress, pool
 from .services.leagues import LeagueHandle
 from .warm_start import start_learner_from
@@ -48,11 +48,6 @@ REPORT_FILE = "report.json"
 # Added to the league's training seed, so that a probe's draws are not those of the league's
 # own attacker learner; probe seed k adds k more.
 SEED_OFFSET = 7919
-# A probe from a learned attacker fine-tunes it, with these values of `training.sac` (the
-# fine-tuning learner's) in place of `attacker_sac`'s. With a fresh learner's temperature 1 and
-# uniform warm-up actions, a probe from an attacker that won 0.435 against arboids-lure won
-# nothing after 20k env steps; with the fine-tuning values it won 0.605 (docs/robustness.md).
-FINE_TUNING = ("initial_alpha", "warmup_actions")
 
 
 @dataclass(frozen=True)
@@ -132,8 +127,6 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
         raise LeagueError(f"need steps >= 1, seeds >= 1 and 0 < every <= steps; got "
                           f"steps={steps}, seeds={seeds}, every={every}")
     origin = None if start is None else pool.learned_member(league, start, "attacker")
-    fine_tuning = None if origin is None else {
-        key: getattr(league.config.training.sac, key) for key in FINE_TUNING}
     every = every or steps
     # Before RLlib's first learner would start Ray with its defaults (as `run_league`).
     connect_ray(log_to_driver=False)
@@ -153,9 +146,10 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
 
     with tqdm(total=seeds * steps, unit="step", leave=False, desc=f"exploit {defender}") as bar:
         for seed in range(seeds):
-            algo = build_phase_algorithm(league, "attacker", opponents_of(league, "attacker", [defender]),
-                                         seed_offset=SEED_OFFSET + seed, mode="latest",
-                                         total_steps=steps, sac=fine_tuning)
+            algo = build_phase_algorithm(
+                league, "attacker", opponents_of(league, "attacker", [defender]),
+                seed_offset=SEED_OFFSET + seed, mode="latest", total_steps=steps,
+                sac=None if origin is None else fine_tuning(league))
             try:
                 if origin is not None:
                     start_learner_from(league, algo, origin, "start")
