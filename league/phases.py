@@ -87,27 +87,24 @@ def current_defender(league: LeagueHandle) -> str:
     return "boids" if member is None else member.name
 
 
-def fine_tuning(league: LeagueHandle) -> dict:
-    """The SAC values an attacker that fine-tunes a start learns with (`FINE_TUNING`)."""
-    return {key: getattr(league.config.training.sac, key) for key in FINE_TUNING}
-
-
 def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict], seed_offset: int,
                           win_history: dict | None = None, mode: str | None = None,
-                          total_steps: int | None = None, sac: dict | None = None):
+                          total_steps: int | None = None, fine_tunes: bool = False):
     """The training engine for a learner of `side` against `opponents` (the frozen pool).
 
     The learner's curriculum spans `total_steps`: by default every env step this side takes
     over the league's phases, so it runs on from phase to phase. `mode` overrides the league's
-    opponent sampling (the exploit probe has one opponent), `sac` values of its SAC settings.
+    opponent sampling (the exploit probe has one opponent). A learner that `fine_tunes` a
+    learned start takes `training.sac`'s `FINE_TUNING` values in place of its own.
     """
     from arboids.training.algorithm import build_algorithm
 
     config = league.config
     settings = config.training_for(side)
     update = {"seed": settings.seed + seed_offset}
-    if sac:  # values of a validated SACSettings (`fine_tuning`), so no re-validation
-        update["sac"] = settings.sac.model_copy(update=sac)
+    if fine_tunes:  # values of a validated SACSettings, so no re-validation
+        update["sac"] = settings.sac.model_copy(
+            update={key: getattr(config.training.sac, key) for key in FINE_TUNING})
     settings = settings.model_copy(update=update)
     sampling = config.sampling_for(side)
     mode = mode or sampling.mode
@@ -253,7 +250,7 @@ def start_learner(league: LeagueHandle, learner: str,
         algo = build_phase_algorithm(
             league, side, opponents_of(league, side, [current_defender(league)]),
             seed_offset=1000 * phase_index, win_history=history, mode="latest",
-            total_steps=plan.env_steps, sac=None if origin is None else fine_tuning(league))
+            total_steps=plan.env_steps, fine_tunes=origin is not None)
     try:
         if pointer is not None:
             algo.restore_from_path(str(pointer.checkpoint_path(league)))

@@ -38,7 +38,7 @@ from arboids.stats import OutcomeCounts
 
 from . import curves
 from .errors import LeagueError
-from .phases import build_phase_algorithm, fine_tuning, opponents_of
+from .phases import build_phase_algorithm, opponents_of
 from .services import Progress, pool
 from .services.leagues import LeagueHandle
 from .warm_start import start_learner_from
@@ -149,7 +149,7 @@ def run_exploit(league: LeagueHandle, defender: str, steps: int, seeds: int = 1,
             algo = build_phase_algorithm(
                 league, "attacker", opponents_of(league, "attacker", [defender]),
                 seed_offset=SEED_OFFSET + seed, mode="latest", total_steps=steps,
-                sac=None if origin is None else fine_tuning(league))
+                fine_tunes=origin is not None)
             try:
                 if origin is not None:
                     start_learner_from(league, algo, origin, "start")
