@@ -125,14 +125,15 @@ class SamplingConfig(_Section):
         "scripted members (APF or Boids, and the zoo) play; the learned snapshots share the rest "
         "equally.")
     shares: dict[Name, Annotated[float, Field(gt=0, le=1, strict=True)]] = Field(
-        default_factory=dict, max_length=64, description="mode=mixture: fixed shares of "
-        "episodes for named pool members, e.g. {apf: 0.25}; a scripted member's share comes out "
-        "of scripted_weight, and the other members of its group split the rest.")
+        default_factory=dict, max_length=64, description="mode=mixture or pfsp: fixed shares "
+        "of episodes for named pool members, e.g. {apf: 0.25}. In a mixture a scripted "
+        "member's share comes out of scripted_weight, and the other members of its group split "
+        "the rest; under PFSP the other members split what the shares leave by PFSP weight.")
 
     @model_validator(mode="after")
-    def _shares_in_a_mixture(self):
-        if self.shares and self.mode != "mixture":
-            raise ValueError("sampling.shares is for mode=mixture only")
+    def _shares_in_a_mixture_or_pfsp(self):
+        if self.shares and self.mode not in ("mixture", "pfsp"):
+            raise ValueError("sampling.shares is for mode=mixture or mode=pfsp")
         if sum(self.shares.values()) > 1 + 1e-9:
             raise ValueError(f"sampling.shares add up to {sum(self.shares.values()):g}, more than 1")
         return self

@@ -119,7 +119,8 @@ def build_phase_algorithm(league: LeagueHandle, side: str, opponents: list[dict]
         settings, env=config.env, side=side,
         total_steps=total_steps or config.learner_steps(side), opponents=opponents,
         sampling={"mode": mode, "weighting": sampling.weighting, "k": sampling.k,
-                  "window": sampling.window, "ensemble": ensemble},
+                  "window": sampling.window, "ensemble": ensemble,
+                  "shares": dict(sampling.shares) if mode == "pfsp" else None},
         win_history=win_history)
 
 

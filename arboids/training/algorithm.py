@@ -508,7 +508,7 @@ def build_config(settings: TrainingSettings, *, env: EnvConfig, side: Side, tota
 
     opponents: the frozen pool, [{"name", "kind", "path"}] (path None for scripted kinds).
     sampling: how each episode draws its opponent (`FrozenOpponents` keywords: mode,
-    weighting, k, window, ensemble); default uniform over the pool.
+    weighting, k, window, ensemble, shares); default uniform over the pool.
     """
     if side not in ROLES:
         raise ValueError(f"side must be one of {ROLES}, got {side!r}")

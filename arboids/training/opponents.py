@@ -25,7 +25,8 @@ class FrozenOpponents:
 
     def __init__(self, opponents: list[dict], role: str, mode: str = "uniform", weighting: str = "hard",
                  k: float = 2.0, window: int = 100, ensemble: dict[str, float] | None = None,
-                 win_history: dict[str, list[bool]] | None = None):
+                 win_history: dict[str, list[bool]] | None = None,
+                 shares: dict[str, float] | None = None):
         if not opponents:
             raise ValueError("a league phase needs at least one frozen opponent")
         self.role = role  # the side the opponents play
@@ -39,7 +40,7 @@ class FrozenOpponents:
             self.sampler = OpponentSampler("ensemble", mixture=ensemble)
         else:
             self.sampler = OpponentSampler(mode, list(self.members), tracker=self.tracker,
-                                           weighting=weighting, k=k)
+                                           weighting=weighting, k=k, shares=shares)
         self._controllers: dict[str, object] = {}
 
     def pick(self, rng: np.random.Generator) -> str:

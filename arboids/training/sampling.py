@@ -6,7 +6,9 @@ episode get the same opponent.
 
 PFSP (prioritised fictitious self-play) weights each opponent by f(p), p being the learner's
 recent win rate against it:  f_hard(p) = (1 - p)^k  (play the opponents you lose to) and
-f_var(p) = p (1 - p)  (play the opponents you are level with).
+f_var(p) = p (1 - p)  (play the opponents you are level with). Fixed `shares` keep named members
+in play whatever the learner's win rate against them (e.g. APF, which PFSP stops drawing once the
+learner mostly beats it, while the learner forgets it); PFSP weights the rest of the pool.
 """
 
 from __future__ import annotations
@@ -121,16 +123,26 @@ class OpponentSampler:
     """Chooses the frozen opponent of each training episode.
 
     Modes: "latest" (the newest pool member), "uniform" (over the pool), "pfsp" (PFSP weights
-    from `tracker`), "ensemble" (the weights of `mixture`, normalised; its members are the pool).
+    from `tracker`; members named in `shares` have those fixed probabilities instead, and PFSP
+    splits what they leave), "ensemble" (the weights of `mixture`, normalised; its members are
+    the pool).
     """
 
     def __init__(self, mode: Mode, pool: Iterable[str] = (), *,
                  tracker: WinRateTracker | None = None, weighting: Weighting = "hard",
-                 k: float = 2.0, mixture: Mapping[str, float] | None = None) -> None:
+                 k: float = 2.0, mixture: Mapping[str, float] | None = None,
+                 shares: Mapping[str, float] | None = None) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+        self.shares = dict(shares or {})
+        if self.shares and mode != "pfsp":
+            raise ValueError(f"shares are for mode 'pfsp', not {mode!r}")
+        if not all(math.isfinite(s) and 0 < s <= 1 for s in self.shares.values()):
+            raise ValueError(f"shares must lie in (0, 1], got {list(self.shares.values())}")
+        if sum(self.shares.values()) > 1 + 1e-9:
+            raise ValueError(f"shares add up to {sum(self.shares.values()):g}, more than 1")
         self.mode = mode
         self.weighting = weighting
         self.k = k
@@ -148,6 +160,9 @@ class OpponentSampler:
                 raise ValueError(f"a mixture is only used by mode 'ensemble', not {mode!r}")
             for member_id in pool:
                 self.add(member_id)
+        absent = sorted(set(self.shares) - set(self._pool))
+        if absent:  # members are never removed, so a share found now is found at every draw
+            raise ValueError(f"shares name members that are not in the pool: {', '.join(absent)}")
 
     @property
     def pool(self) -> tuple[str, ...]:
@@ -173,8 +188,16 @@ class OpponentSampler:
         if self.mode == "uniform":
             return {m: 1.0 / len(self._pool) for m in self._pool}
         if self.mode == "pfsp":
-            return pfsp_weights(self.tracker.win_rates(self._pool), self.weighting, self.k)
+            return self._pfsp_probabilities()
         return dict(self.mixture)
+
+    def _pfsp_probabilities(self) -> dict[str, float]:
+        rest = [m for m in self._pool if m not in self.shares]
+        if not rest:
+            return mixing_weights({m: self.shares[m] for m in self._pool})
+        left = max(0.0, 1.0 - sum(self.shares.values()))
+        weights = pfsp_weights(self.tracker.win_rates(rest), self.weighting, self.k)
+        return {m: self.shares[m] if m in self.shares else left * weights[m] for m in self._pool}
 
     def sample(self, seed: int | str | np.random.Generator) -> str:
         """One opponent id; the same seed (e.g. an episode id) and state give the same pick."""

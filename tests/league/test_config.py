@@ -102,7 +102,7 @@ def test_a_named_ensemble_cannot_drive_an_attacker_learner():
      "defender_sampling.shares.apf"),
     ({"defender_sampling": {"mode": "mixture", "shares": {"Bad Name": 0.2}}},
      "defender_sampling.shares.Bad Name.[key]"),
-    ({"defender_sampling": {"mode": "pfsp", "shares": {"apf": 0.2}}}, "defender_sampling"),
+    ({"defender_sampling": {"mode": "uniform", "shares": {"apf": 0.2}}}, "defender_sampling"),
     ({"defender_sampling": {"mode": "mixture", "shares": {"apf": 0.6, "feint": 0.6}}},
      "defender_sampling"),
     ({"evaluation": {"episodes_per_cell": -1}}, "evaluation.episodes_per_cell"),

@@ -212,28 +212,38 @@ def test_a_pointer_outside_the_league_is_refused(ray_local, tmp_path):
             phases.Pointer(outside, 0, 0, "x", {}).checkpoint_path(league)
 
 
+def _drawn(league, side, defender_sampling):
+    """(sampler mode, {opponent: probability}) of `side`'s learner under `defender_sampling`."""
+    config = league.config.model_copy(update={"defender_sampling": league.config.sampling.model_copy(
+        update=defender_sampling)})
+    handle = dataclasses.replace(league, config=config)
+    algo = phases.build_phase_algorithm(handle, side, phases.opponents_of(handle, side),
+                                        seed_offset=0)
+    try:
+        opponents = algo.env_runner.opponents
+        return opponents.sampler.mode, {name: row["probability"]
+                                        for name, row in opponents.summary().items()}
+    finally:
+        algo.stop()
+
+
 def test_a_mixture_defender_plays_the_whole_attacker_pool_and_the_attacker_keeps_pfsp(
         two_phase_league):
     league, _, _ = two_phase_league
-    mixture = league.config.model_copy(update={"defender_sampling": league.config.sampling.model_copy(
-        update={"mode": "mixture", "scripted_weight": 0.25})})
-    handle = dataclasses.replace(league, config=mixture)
     attackers = [m.name for m in pool.pool(league, "attacker")]
     assert attackers[0] == "apf" and len(attackers) == 2  # APF and the attacker phase's snapshot
-    drawn = {}
-    for side in ("defender", "attacker"):
-        algo = phases.build_phase_algorithm(handle, side, phases.opponents_of(handle, side),
-                                            seed_offset=0)
-        try:
-            opponents = algo.env_runner.opponents
-            drawn[side] = (opponents.sampler.mode, opponents.summary())
-        finally:
-            algo.stop()
-    mode, summary = drawn["defender"]
-    assert mode == "ensemble"
-    assert {name: row["probability"] for name, row in summary.items()} == {
-        "apf": 0.25, attackers[1]: 0.75}
-    assert drawn["attacker"][0] == "pfsp"  # `sampling` still holds for the attacker learner
+    mixture = {"mode": "mixture", "scripted_weight": 0.25}
+    assert _drawn(league, "defender", mixture) == ("ensemble", {"apf": 0.25, attackers[1]: 0.75})
+    # `sampling` still holds for the attacker learner
+    assert _drawn(league, "attacker", mixture)[0] == "pfsp"
+
+
+def test_a_pfsp_share_keeps_its_member_and_pfsp_splits_the_rest(two_phase_league):
+    league, _, _ = two_phase_league
+    attackers = [m.name for m in pool.pool(league, "attacker")]
+    mode, probabilities = _drawn(league, "defender", {"mode": "pfsp", "shares": {"apf": 0.4}})
+    # The one member without a share takes all that PFSP has to give.
+    assert (mode, probabilities) == ("pfsp", {"apf": 0.4, attackers[1]: 0.6})
 
 
 def test_the_curriculum_runs_across_a_learners_phases(ray_local, tmp_path):

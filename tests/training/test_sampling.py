@@ -118,8 +118,29 @@ def test_ensemble_mode_uses_the_mixing_weights():
         sampler.add("att-3")
 
 
+def test_pfsp_shares_fix_named_members_and_pfsp_splits_the_rest():
+    tracker = WinRateTracker(window=10, prior_episodes=0)
+    for _ in range(10):  # the learner always beats apf and a, and always loses to b
+        tracker.record("apf", True)
+        tracker.record("a", True)
+        tracker.record("b", False)
+    plain = OpponentSampler("pfsp", ["apf", "a", "b"], tracker=tracker)
+    assert plain.probabilities() == pytest.approx({"apf": 0.0, "a": 0.0, "b": 1.0})
+    shared = OpponentSampler("pfsp", ["apf", "a", "b"], tracker=tracker, shares={"apf": 0.25})
+    assert shared.probabilities() == pytest.approx({"apf": 0.25, "a": 0.0, "b": 0.75})
+    picks = [shared.sample(i) for i in range(2000)]
+    assert "a" not in picks and abs(picks.count("apf") / 2000 - 0.25) < 0.03
+    # Shares over the whole pool are its mixture.
+    only = OpponentSampler("pfsp", ["apf", "b"], tracker=tracker, shares={"apf": 0.2, "b": 0.2})
+    assert only.probabilities() == pytest.approx({"apf": 0.5, "b": 0.5})
+
+
 @pytest.mark.parametrize("args, kwargs, match", [
     (("best",), {}, "'best'"),
+    (("uniform", ["a"]), {"shares": {"a": 0.5}}, "for mode 'pfsp'"),
+    (("pfsp", ["a"]), {"shares": {"b": 0.5}}, "not in the pool: b"),
+    (("pfsp", ["a", "b"]), {"shares": {"a": 0.7, "b": 0.6}}, "more than 1"),
+    (("pfsp", ["a"]), {"shares": {"a": 0.0}}, "must lie in"),
     (("ensemble",), {}, "needs a mixture"),
     (("ensemble", ["a"]), {"mixture": {"a": 1.0}}, "no pool"),
     (("uniform", ["a"]), {"mixture": {"a": 1.0}}, "only used"),
