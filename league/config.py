@@ -45,6 +45,7 @@ Side = Literal["defender", "attacker"]
 MAX_SEED = 2**30
 MAX_SNAPSHOT_EPISODES = 10_000  # played inside the training process at every snapshot
 MAX_PATH_LENGTH = 4096  # Linux's PATH_MAX
+MAX_PHASES = 256  # a league's phases each train, snapshot and evaluate: far above any real plan
 
 
 def _valid_name(value: str) -> str:
@@ -274,7 +275,8 @@ class LeagueConfig(_Section):
         "directory, where a relative sqlite:///PATH lies too. A postgresql:// URL uses "
         "psycopg 3.")
     env: EnvConfig = Field(default_factory=EnvConfig, description="The environment.")
-    phases: list[PhaseConfig] = Field(min_length=1, description="Phases, run in order.")
+    phases: list[PhaseConfig] = Field(min_length=1, max_length=MAX_PHASES,
+                                      description="Phases, run in order.")
     sampling: SamplingConfig = Field(default_factory=SamplingConfig,
                                      description="How each learner draws its opponents.")
     defender_sampling: SamplingConfig | None = Field(

@@ -46,6 +46,13 @@ def test_sizes_are_bounded(section, field, value):
         LeagueConfig.model_validate(_config(section, field, value))
 
 
+def test_the_number_of_phases_is_bounded():
+    document = {"name": "beta", "phases": PHASES * 257}
+    with pytest.raises(ValidationError, match="phases"):
+        LeagueConfig.model_validate(document)
+    assert len(LeagueConfig.model_validate({"name": "beta", "phases": PHASES * 256}).phases) == 256
+
+
 def test_an_agility_range_is_still_a_list_of_numbers():
     config = LeagueConfig.model_validate(_config("env", "agility", [1.5, 3]))
     assert config.env.agility_range == (1.5, 3.0)
