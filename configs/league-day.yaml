@@ -2,8 +2,10 @@
 # the paper's five alternating phases (defender first), warm-started from a trained quick.yaml
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
-# The start is the shipped defender that holds the lure, with its critics
-# (pretrained:arboids-lure, docs/robustness.md). The three-seed figures of docs/robustness.md
+# The start is the shipped defender hardened by rounds of exploiters, with its critics
+# (pretrained:arboids-exploiters, docs/robustness.md); the three seeds' finals of
+# docs/robustness.md ("How pretrained:arboids-lure was made") were measured from
+# pretrained:arboids-lure (the file as of commit 9df817a). The three-seed figures of docs/robustness.md
 # ("Averaged snapshots: the day league keeps APF") were measured from pretrained:arboids-zoo
 # and without the lure in the zoo (the file as of commit e1469d5); the older ones of
 # docs/results.md from a 250k-step quick.yaml run without the zoo (commit ae3e1c1). It is the
@@ -89,4 +91,4 @@ training:
 # under which learned attackers found nothing (docs/league.md).
 attacker_sac: {actor_lr: 3.0e-4, initial_alpha: 1.0, warmup_actions: uniform, eval_polyak: 0.0}
 init:
-  defender: pretrained:arboids-lure
+  defender: pretrained:arboids-exploiters
