@@ -3,9 +3,10 @@
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
 # The start is the shipped defender hardened by rounds of exploiters, with its critics
-# (pretrained:arboids-exploiters, docs/robustness.md); the three seeds' finals of
-# docs/robustness.md ("How pretrained:arboids-lure was made") were measured from
-# pretrained:arboids-lure (the file as of commit 9df817a). The three-seed figures of docs/robustness.md
+# (pretrained:arboids-exploiters, docs/robustness.md). From it, one seed so far: APF holds, but
+# the league's fresh attacker beats the start ("Restarted chains, and a faster defender
+# actor"). The three seeds' finals of "How pretrained:arboids-lure was made" were measured from
+# pretrained:arboids-lure (commit 61ea291); the three-seed figures of docs/robustness.md
 # ("Averaged snapshots: the day league keeps APF") were measured from pretrained:arboids-zoo
 # and without the lure in the zoo (the file as of commit e1469d5); the older ones of
 # docs/results.md from a 250k-step quick.yaml run without the zoo (commit ae3e1c1). It is the

@@ -4,8 +4,7 @@
 # against APF and the gauntlet with the champion they give.
 # - The defender starts from the shipped defender hardened by rounds of exploiters
 #   (pretrained:arboids-exploiters: docs/robustness.md says how it was made and what it scores)
-#   with its critics, and fine-tunes
-#   as it was trained: quick.yaml's model with LayerNorm critics, alpha near where its run
+#   with its critics, and fine-tunes as it was trained: quick.yaml's model with LayerNorm critics, alpha near where its run
 #   ended (not 1.0, which would first pull the actor toward noise) and its own actions during
 #   the warm-up (not uniform noise).
 # - The attacker pool holds APF and the zoo (docs/zoo.md); the gauntlet is evaluation only.

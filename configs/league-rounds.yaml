@@ -2,8 +2,9 @@
 # was made (docs/robustness.md, "Restarted chains, and a faster defender actor"; seed 1's
 # champion). A round is three exploiter chains of 10k env steps each, then a 50k-step defender
 # phase; 640k env steps in all, 20-35 minutes on the 2-core box. The exploiters start from
-# probe-7919, a learned attacker made by configs/league-zoo-finetune.yaml without the lure:
-#     arboids league start ft-nolure.yaml      # league-zoo-finetune.yaml, lure removed, seed 0
+# probe-7919, a learned attacker made from a copy of configs/league-zoo-finetune.yaml
+# (ft-nolure.yaml: `name: ft-nolure`, `training.seed: 0`, the lure removed from the zoo):
+#     arboids league start ft-nolure.yaml
 #     arboids league exploit defender-p0-100000 --league ft-nolure --steps 80000 --seeds 2 --every 40000
 #     arboids league init configs/league-rounds.yaml
 #     arboids league import leagues/ft-nolure/probes/defender-p0-100000-80000/s0-80000 \
