@@ -2,9 +2,10 @@
 # Four short alternating phases (defender first), a mid-phase snapshot in each, PFSP over the
 # frozen pool, then a 20-episode cross-play matrix, the ratings, and every defender snapshot
 # against APF and the gauntlet with the champion they give.
-# - The defender starts from the shipped defender hardened by rounds of exploiters
-#   (pretrained:arboids-exploiters: docs/robustness.md says how it was made and what it scores)
-#   with its critics, and fine-tunes as it was trained: quick.yaml's model with LayerNorm critics, alpha near where its run
+# - The defender starts from the shipped defender hardened against a main attacker learning
+#   from scratch and rounds of exploiters (pretrained:arboids-fresh: docs/robustness.md says
+#   how it was made and what it scores) with its critics, and fine-tunes as it was trained:
+#   quick.yaml's model with LayerNorm critics, alpha near where its run
 #   ended (not 1.0, which would first pull the actor toward noise) and its own actions during
 #   the warm-up (not uniform noise).
 # - The attacker pool holds APF and the zoo (docs/zoo.md); the gauntlet is evaluation only.
@@ -53,4 +54,4 @@ training:
   # snapshots end where they say (a league refuses lengths that are not whole iterations).
   runners: {envs_per_runner: 50, rollout_fragment_length: 1}
 init:
-  defender: pretrained:arboids-exploiters   # shipped with the package (policies/pretrained/)
+  defender: pretrained:arboids-fresh   # shipped with the package (policies/pretrained/)

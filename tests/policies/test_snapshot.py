@@ -121,7 +121,7 @@ def test_every_shipped_defender_loads_by_name_and_plays(name):
 
 
 @pytest.mark.parametrize("name", ["arboids-zoo", "arboids-league", "arboids-lure",
-                                  "arboids-exploiters"])
+                                  "arboids-exploiters", "arboids-fresh"])
 def test_the_league_ready_defenders_ship_with_their_critics(name):
     # A league warm-starts from these and fine-tunes from its first update with their critics.
     weights = torch.load(shipped_policy(name) / "module.pt", weights_only=True)
