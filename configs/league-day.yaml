@@ -2,12 +2,13 @@
 # the paper's five alternating phases (defender first), warm-started from a trained quick.yaml
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
-# The start is the shipped defender hardened against a main attacker from scratch and rounds
-# of exploiters, with its critics (pretrained:arboids-fresh, docs/robustness.md, "A main
-# attacker beside the exploiters"). From pretrained:arboids-exploiters, seed 0, APF held but
-# the league's fresh attacker beat the start ("Restarted chains, and a faster defender
-# actor"). The three seeds' finals of "How pretrained:arboids-lure was made" were measured from
-# pretrained:arboids-lure (commit 61ea291); the three-seed figures of docs/robustness.md
+# The start is the shipped defender hardened by rounds of exploiters, with its critics
+# (pretrained:arboids-exploiters, docs/robustness.md). From it, one seed so far: APF holds, but
+# the league's fresh attacker beats the start ("Restarted chains, and a faster defender
+# actor"). Not pretrained:arboids-fresh: from it (seed 1) the second defender phase lost APF
+# (0.58-0.625 from there on; "A main attacker beside the exploiters"). The three seeds'
+# finals of "How pretrained:arboids-lure was made" were measured from pretrained:arboids-lure
+# (commit 61ea291); the three-seed figures of docs/robustness.md
 # ("Averaged snapshots: the day league keeps APF") were measured from pretrained:arboids-zoo
 # and without the lure in the zoo (the file as of commit e1469d5); the older ones of
 # docs/results.md from a 250k-step quick.yaml run without the zoo (commit ae3e1c1). It is the
@@ -93,4 +94,4 @@ training:
 # under which learned attackers found nothing (docs/league.md).
 attacker_sac: {actor_lr: 3.0e-4, initial_alpha: 1.0, warmup_actions: uniform, eval_polyak: 0.0}
 init:
-  defender: pretrained:arboids-fresh
+  defender: pretrained:arboids-exploiters
