@@ -6,9 +6,9 @@
 # (pretrained:arboids-exploiters, docs/robustness.md). From it, one seed so far: APF holds, but
 # the league's fresh attacker beats the start ("Restarted chains, and a faster defender
 # actor"). Not pretrained:arboids-fresh: from it (seed 1) the second defender phase lost APF
-# (0.58-0.625 from there on; "A main attacker beside the exploiters"). The three seeds'
-# finals of "How pretrained:arboids-lure was made" were measured from pretrained:arboids-lure
-# (commit 61ea291); the three-seed figures of docs/robustness.md
+# (0.615-0.90) and the final fell to 0.525 ("A main attacker beside the exploiters"). The
+# three seeds' finals of "How pretrained:arboids-lure was made" were measured from
+# pretrained:arboids-lure (commit 61ea291); the three-seed figures of docs/robustness.md
 # ("Averaged snapshots: the day league keeps APF") were measured from pretrained:arboids-zoo
 # and without the lure in the zoo (the file as of commit e1469d5); the older ones of
 # docs/results.md from a 250k-step quick.yaml run without the zoo (commit ae3e1c1). It is the

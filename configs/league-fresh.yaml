@@ -20,7 +20,11 @@
 #    and the round's main attacker, and 60k-step defender phases, from
 #    `init: {defender: ../leagues/fresh/snapshots/defender-p19-25000, attacker:
 #    ../leagues/fresh/snapshots/attacker-p20-20000}` with day-attacker and fresh-probe imported
-#    (20 minutes); then focus, a copy with one 100k-step defender phase from fresh2's champion
+#    (20 minutes):
+#        arboids league import \
+#            leagues/fresh/probes/defender-p15-50000-40000-from-attacker-p20-20000/s0-40000 \
+#            --name fresh-probe --league fresh2
+#    Then focus, a copy with one 100k-step defender phase from fresh2's champion
 #    (defender-p15-30000) and `shares: {apf: 0.35, fresh-probe: 0.3, lure: 0.1}` (6 minutes).
 #    arboids-fresh is focus's last snapshot, defender-p0-100000.
 name: fresh
