@@ -303,7 +303,9 @@ class LeagueConfig(_Section):
         "for the attacker learners (the main attacker and every exploiter). They start from "
         "scratch where the defender often fine-tunes a trained start, and a fresh learner wants "
         "a fresh learner's settings: e.g. {initial_alpha: 1.0, warmup_actions: uniform, "
-        "eval_polyak: 0.0} beside a defender's 0.01, policy and 0.95.")
+        "eval_polyak: 0.0} beside a defender's 0.01, policy and 0.95. An attacker learner "
+        "that starts from a learned attacker (init.attacker, a phase's start) takes "
+        "training.sac's initial_alpha and warmup_actions instead: it fine-tunes.")
 
     @field_validator("database_url")
     @classmethod

@@ -231,11 +231,12 @@ def start_learner(league: LeagueHandle, learner: str,
 
     A learner with a pointer is restored from its checkpoint: weights, optimisers, alpha,
     replay and counters. A new main learner is fresh, or starts from its warm start when the
-    config names one (`warm_start.apply`), so a resumed league never re-applies the start. An
+    config names one (`warm_start.apply`; an attacker's fine-tunes it), so a resumed league
+    never re-applies the start. An
     exploiter is always fresh, plays the current defender alone, and its curriculum spans its
     own phase; one whose phase names a `start` fine-tunes that pool member instead.
     """
-    from .warm_start import apply, start_learner_from
+    from .warm_start import apply, init_member_name, start_learner_from
 
     side = side_of(learner)
     pointer = Pointer.read(league, learner)
@@ -243,8 +244,14 @@ def start_learner(league: LeagueHandle, learner: str,
     plan = league.config.phases[phase_index]
     origin = None
     if learner == side:
-        algo = build_phase_algorithm(league, side, opponents_of(league, side),
-                                     seed_offset=1000 * phase_index, win_history=history)
+        # A main attacker warm-started from a learned attacker fine-tunes it, as a started
+        # exploiter does: restarted at attacker_sac's temperature 1.0 with uniform warm-up
+        # actions, such a learner won nothing (docs/robustness.md, "A main attacker beside the
+        # exploiters"). The defender takes training.sac as it is either way.
+        algo = build_phase_algorithm(
+            league, side, opponents_of(league, side), seed_offset=1000 * phase_index,
+            win_history=history,
+            fine_tunes=side == "attacker" and init_member_name(league.config, side) is not None)
     else:
         if plan.start is not None:
             origin = pool.learned_member(league, plan.start, "attacker")

@@ -14,7 +14,9 @@ takes the start's weights: the actor (with ARBoids' theta adapter), the twin cri
 target critics. A source without critics (an inference-only snapshot) leaves the learner's
 fresh critics in place, and the log says so. The optimisers, alpha and the replay start fresh:
 the source's Adam moments belong to its own loss landscape, and its replay was collected
-against other opponents. A resumed league restores its learner and never re-applies the start.
+against other opponents. A started attacker's alpha starts at `training.sac`'s value, the
+fine-tuning learner's (`phases.start_learner`). A resumed league restores its learner and
+never re-applies the start.
 """
 
 from __future__ import annotations

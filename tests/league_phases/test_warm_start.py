@@ -96,6 +96,30 @@ def test_a_warm_started_learner_starts_from_its_source(ray_local, tmp_path, sour
         algo.stop()
 
 
+def test_a_warm_started_main_attacker_fine_tunes_its_start(ray_local, tmp_path, sources):
+    # From scratch the main attacker learns as attacker_sac says (a fresh learner); from a
+    # learned start it takes training.sac's temperature and warm-up actions, as a started
+    # exploiter does, so that its start's route is not first drowned in noise.
+    fresh = {"initial_alpha": 0.5, "warmup_actions": "uniform"}
+    seen = {}
+    for name, init in (("scratch", {}), ("started", {"attacker": str(sources["attacker"])})):
+        league = leagues.create_league(tiny_config(
+            tmp_path, name, [{"side": "attacker", "env_steps": 200}], init=init,
+            training={**TRAINING, "sac": {**TRAINING["sac"], "initial_alpha": 0.02,
+                                          "warmup_actions": "policy"}},
+            attacker_sac=fresh))
+        algo, _ = phases.start_learner(league, "attacker", 0)
+        try:
+            sac = algo.config.arboids_train_config["training"]["sac"]
+            learner = algo.learner_group._learner
+            seen[name] = (sac["initial_alpha"], sac["warmup_actions"],
+                          math.exp(float(learner.curr_log_alpha["attacker"].detach())))
+        finally:
+            algo.stop()
+    assert seen["scratch"] == (0.5, "uniform", pytest.approx(0.5))
+    assert seen["started"] == (0.02, "policy", pytest.approx(0.02))
+
+
 def test_a_member_start_without_critics_keeps_fresh_critics(ray_local, tmp_path, sources, caplog):
     config = tiny_config(tmp_path, "member", [{"side": "defender", "env_steps": 400}],
                          init={"defender": "imported"})
