@@ -3,11 +3,15 @@
 # ARBoids with its critics, 460k env steps in all, then a 100-episode cross-play matrix.
 #
 # The start is the shipped defender hardened by rounds of exploiters, with its critics
-# (pretrained:arboids-exploiters, docs/robustness.md). From it, one seed so far: APF holds, but
-# the league's fresh attacker beats the start ("Restarted chains, and a faster defender
-# actor"). Not pretrained:arboids-fresh: from it (seed 1) the second defender phase lost APF
-# (0.615-0.90) and the final fell to 0.525 ("A main attacker beside the exploiters"). The
-# three seeds' finals of "How pretrained:arboids-lure was made" were measured from
+# (pretrained:arboids-exploiters, docs/robustness.md). From it, three seeds' finals hold APF at
+# 0.995, 0.990 and 0.770: on seed 0 the league's fresh attacker beats the start ("Restarted
+# chains, and a faster defender actor"); on seeds 1 and 2 it finds nothing, and seed 2's
+# defender learns to chase and lets APF through; their champions hold 0.98 or more ("A league
+# whose attackers find nothing: the defender drifts off APF"). Not pretrained:arboids-fresh:
+# from it (seed 1) the second defender phase lost APF (0.615-0.90) and the final fell to 0.525
+# ("A main attacker beside the exploiters"), and under a fixed mixture for the defender the
+# finals of seeds 0-2 are 1.000, 0.975 and 0.855, with the lure given up (the section of seeds
+# 1 and 2). The three seeds' finals of "How pretrained:arboids-lure was made" were measured from
 # pretrained:arboids-lure (commit 61ea291); the three-seed figures of docs/robustness.md
 # ("Averaged snapshots: the day league keeps APF") were measured from pretrained:arboids-zoo
 # and without the lure in the zoo (the file as of commit e1469d5); the older ones of
